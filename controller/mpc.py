@@ -279,6 +279,9 @@ class MPCConfig:
         eps_abs: ProxQP absolute accuracy.
         eps_infeasible: ProxQP primal / dual infeasibility thresholds.
         max_iter: ProxQP iteration limit.
+        max_iter_in: ProxQP inner (semi-smooth Newton) iteration limit per outer iteration; it
+            bounds a solve's time (ProxQP's default 1500 let one ill-conditioned cold retry
+            after a stop take 555k inner iterations, 10 s).
         warm_max_iter: iteration limit of the warm-started attempt; past it, one cold retry.
         solver_margin: every tightened bound is shrunk by this much more [m], so a solution
             accepted with a violation up to the same amount still meets the tightened set.
@@ -304,6 +307,7 @@ class MPCConfig:
     eps_abs: float = 1e-7
     eps_infeasible: float = 1e-9
     max_iter: int = 1000
+    max_iter_in: int = 100
     warm_max_iter: int = 100
     solver_margin: float = 1e-6
 
@@ -869,6 +873,7 @@ class RobustWalkingMPC:
                 qp.settings.eps_abs = cfg.eps_abs
                 qp.settings.eps_rel = 0.0
                 qp.settings.max_iter = cfg.max_iter
+                qp.settings.max_iter_in = cfg.max_iter_in
                 # ProxQP's default infeasibility threshold (1e-4) flags these mm-scale problems
                 # as primal infeasible when they are not (checked against an LP phase)
                 qp.settings.eps_primal_inf = cfg.eps_infeasible

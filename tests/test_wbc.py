@@ -245,3 +245,27 @@ def test_budget_file_loads():
         assert 0.0 < b[key]["p99"] <= b[key]["max"] < 0.05
     with pytest.raises(FileNotFoundError, match=r"wbc\.experiments"):
         wbc.budget("nonexistent")
+
+
+def test_torque_rows_enter_only_when_a_limit_binds(talos):
+    """The QP without the torque rows is the whole QP when they are inactive (same solution);
+    when a limit binds, the whole problem is solved and the torques hold the limits."""
+    talos.reset()
+    ctrl = wbc.WholeBodyController(talos)
+    _tick(talos, ctrl, 50)
+    assert ctrl.limited_solves == 0 and ctrl.failures == 0
+    mode = ctrl.modes[("left", "right")]
+    c, _ = measure.true_com(talos)
+    ctrl._build(mode, wbc.WBCCommand(p_c_cmd=c[:2] + 0.01))
+    assert mode.solve_free()[0]
+    x_free = mode.x.copy()
+    assert mode.solve()[0]
+    # ProxQP eps_abs = 1e-6 on both: forces N, accelerations rad/s^2
+    np.testing.assert_allclose(x_free, mode.x, atol=1e-4)
+
+    talos.reset()
+    weak = wbc.WholeBodyController(talos, wbc.WBCConfig(torque_limit_scale=0.25))
+    outs = [_tick(talos, weak, 1) for _ in range(50)]
+    assert weak.limited_solves > 0 and weak.failures == 0
+    # the QP holds the limits itself: no torque needed clipping beyond the solver's tolerance
+    assert max(o.tau_excess for o in outs) < 1e-3

@@ -31,6 +31,7 @@ class WholeBodyController:
 
     Usage: out = controller.step(WBCCommand(p_c_cmd=...)); robot.mj_data.ctrl[:] = out.tau.
     `failures` counts the ticks whose QP did not return PROXQP_SOLVED with a finite result;
+    `limited_solves` the ticks whose torques needed the torque-limit rows (wbc.qp);
     those ticks use the fallback: the last solved torques (or, before any solve, a joint PD to
     the posture reference with robots.standing.pd_gains), and report status "fallback".
     """
@@ -54,6 +55,7 @@ class WholeBodyController:
                       for k in (("left", "right"), ("left",), ("right",))}
         self.kp_fb, self.kd_fb = pd_gains(robot)
         self.failures, self.ticks = 0, 0
+        self.limited_solves = 0  # ticks that needed the torque rows (see wbc.qp)
         self._tau_prev: np.ndarray | None = None
         self._stance_prev: tuple[str, ...] = SIDES
         self._hold: dict[str, SwingTarget] = {}
@@ -88,11 +90,16 @@ class WholeBodyController:
         mode = self.modes[key]
         a_com = self._build(mode, cmd)
         t1 = time.perf_counter()
-        ok, qp_status, iters = mode.solve()
+        ok, qp_status, iters = mode.solve_free()
+        if ok:
+            tau = self._torques(mode)
+            if self._excess > 0.0:  # a torque row is active: solve the whole problem
+                self.limited_solves += 1
+                ok, qp_status, iters = mode.solve()
+                tau = self._torques(mode) if ok else tau
         t2 = time.perf_counter()
         self.ticks += 1
         if ok:
-            tau = self._torques(mode)
             self._tau_prev = tau
         else:
             self.failures += 1

@@ -8,6 +8,11 @@ order) and the world-frame force (3,) N at each of the 4 corners of each stance 
                J_s vdot = -Jdot_s v - kd_contact J_s v               (6 per stance sole)
     inequality f_min <= f_z <= f_max, |f_x|, |f_y| <= mu f_z        (5 rows per corner)
                -tau_max <= (M vdot + nle - J_c^T f)_act + D (qdot + h vdot)_act <= tau_max
+
+The torque rows are rarely active, and they are most of the inequality rows, so each tick first
+solves the problem without them (`solve_free`); only when the resulting torques leave their
+limits does the controller solve the whole problem (`solve`). Both are the same strictly convex
+problem whenever the torque rows are inactive at the first solution, so nothing is approximated.
 """
 
 from __future__ import annotations
@@ -42,11 +47,9 @@ class ModeQP:
         self.C = np.zeros((self.n_in, self.n))
         self.l, self.u = np.zeros(self.n_in), np.zeros(self.n_in)
         self._friction(cfg)
-        self.qp = proxqp.dense.QP(self.n, self.n_eq, self.n_in)
-        st = self.qp.settings
-        st.eps_abs, st.eps_rel, st.max_iter = cfg.eps_abs, cfg.eps_rel, cfg.max_iter
-        st.verbose = False
-        self.initialised = False
+        self.qp = _workspace(self.n, self.n_eq, self.n_in, cfg)
+        self.qp_free = _workspace(self.n, self.n_eq, self.n_fric, cfg)
+        self._started: set[str] = set()  # workspaces that hold a previous result
         self.x = np.zeros(self.n)
 
     def _friction(self, cfg) -> None:
@@ -65,22 +68,40 @@ class ModeQP:
         self.u[20 * i:20 * (i + 1):5] = per_corner
 
     def solve(self) -> tuple[bool, str, int]:
-        """Init (first call) or update + warm-started solve; x <- solution.
+        """Init (first call) or update + warm-started solve of the whole problem; x <- solution.
 
         Returns (ok, ProxQP status name, iterations); ok requires PROXQP_SOLVED and finite x.
         """
         args = (self.H, self.g, self.A, self.b, self.C, self.l, self.u)
-        if self.initialised:
-            self.qp.update(*args, update_preconditioner=False)
+        return self._solve("full", self.qp, args)
+
+    def solve_free(self) -> tuple[bool, str, int]:
+        """solve() without the torque rows (the first n_fric rows of C are a contiguous view)."""
+        k = self.n_fric
+        return self._solve("free", self.qp_free, (self.H, self.g, self.A, self.b, self.C[:k],
+                                          self.l[:k], self.u[:k]))
+
+    def _solve(self, name: str, qp, args) -> tuple[bool, str, int]:
+        if name in self._started:
+            qp.update(*args, update_preconditioner=False)
         else:
-            self.qp.init(*args)
-        self.qp.solve()
-        if not self.initialised:
+            qp.init(*args)
+        qp.solve()
+        if name not in self._started:
             # Warm start from the previous result only once there is one: set before the first
             # solve, every later solve is about twice as slow (and reportedly may crash).
-            self.qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
-            self.initialised = True
-        info = self.qp.results.info
-        self.x[:] = self.qp.results.x
+            qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+            self._started.add(name)
+        info = qp.results.info
+        self.x[:] = qp.results.x
         ok = info.status == proxqp.QPSolverOutput.PROXQP_SOLVED and bool(np.isfinite(self.x).all())
         return ok, info.status.name, int(info.iter)
+
+
+def _workspace(n: int, n_eq: int, n_in: int, cfg) -> proxqp.dense.QP:
+    """A ProxQP dense workspace with the tolerances and iteration cap of WBCConfig cfg."""
+    qp = proxqp.dense.QP(n, n_eq, n_in)
+    st = qp.settings
+    st.eps_abs, st.eps_rel, st.max_iter = cfg.eps_abs, cfg.eps_rel, cfg.max_iter
+    st.verbose = False
+    return qp
