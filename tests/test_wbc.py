@@ -269,3 +269,36 @@ def test_torque_rows_enter_only_when_a_limit_binds(talos):
     assert weak.limited_solves > 0 and weak.failures == 0
     # the QP holds the limits itself: no torque needed clipping beyond the solver's tolerance
     assert max(o.tau_excess for o in outs) < 1e-3
+
+
+def test_compiled_build_matches_the_numpy_build(talos):
+    """wbc.kernels fills every mode's QP and the torques exactly as the numpy reference does,
+    at random states and commands (rtol 1e-12 on each array, relative to its largest entry)."""
+    rng = np.random.default_rng(4)
+    compiled = wbc.WholeBodyController(talos)
+    reference = wbc.WholeBodyController(talos, wbc.WBCConfig(compiled=False))
+    pm = talos.pin_model
+    for trial in range(12):
+        q = talos.q_stand_pin.copy()
+        q[:3] += rng.normal(size=3) * 0.02
+        q[7:] += rng.normal(size=pm.nv - 6) * 0.1
+        v = rng.normal(size=pm.nv) * 0.3
+        stance = [("left", "right"), ("left",), ("right",)][trial % 3]
+        swing = {s: wbc.SwingTarget(rng.normal(size=3), rng.normal(size=3), rng.normal(size=3))
+                 for s in ("left", "right") if s not in stance}
+        cmd = wbc.WBCCommand(p_c_cmd=rng.normal(size=2) * 0.05, stance=stance, swing=swing,
+                             fz_max={stance[0]: float(rng.uniform(10.0, 900.0))})
+        out = []
+        for ctrl in (compiled, reference):
+            ctrl.st.update(q, v)
+            mode = ctrl.modes[stance]
+            a_com = ctrl._build(mode, cmd)
+            mode.x[:] = rng.normal(size=mode.n) if ctrl is compiled else out[0][-1]
+            out.append((a_com, mode.H, mode.g, mode.A, mode.b, mode.C, mode.l, mode.u,
+                        ctrl._torques(mode), ctrl._excess, mode.x.copy()))
+        for a, b in zip(out[0][:-1], out[1][:-1], strict=True):
+            a, b = np.atleast_1d(a), np.atleast_1d(b)
+            finite = np.isfinite(b)
+            np.testing.assert_array_equal(np.isfinite(a), finite)
+            scale = max(float(np.abs(b[finite]).max(initial=0.0)), 1.0)
+            np.testing.assert_allclose(a[finite], b[finite], rtol=0, atol=1e-12 * scale)

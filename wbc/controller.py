@@ -13,7 +13,7 @@ import time
 import numpy as np
 
 from robots.standing import pd_gains
-from wbc import tasks
+from wbc import kernels, tasks
 from wbc.qp import ModeQP
 from wbc.state import WholeBodyState
 from wbc.types import SIDES, SwingTarget, WBCCommand, WBCConfig, WBCOutput
@@ -73,8 +73,32 @@ class WholeBodyController:
         self._K = {k: tasks.corner_selector(len(k)) for k in self.modes}
         self._K_idx = {k: tasks.corner_index(len(k)) for k in self.modes}
         self._diag = {k: self._diagonal(m) for k, m in self.modes.items()}
+        self._swing_rows = {
+            k: np.array([i for i, s in enumerate(SIDES) if s not in k], dtype=np.int64)
+            for k in self.modes}
+        self._caps = {k: np.zeros(len(k)) for k in self.modes}
+        self._a_swing = np.zeros((len(SIDES), 6))
+        c = self.cfg
+        self._par = np.zeros(kernels.N_PAR)
+        self._par[[kernels.P_MASS, kernels.P_W_BASE, kernels.P_W_POSTURE, kernels.P_KP_POSTURE,
+                   kernels.P_KD_POSTURE, kernels.P_W_SWING, kernels.P_K_ANGMOM,
+                   kernels.P_KD_CONTACT, kernels.P_H]] = [
+            self.st.mass, c.w_base, c.w_posture, c.kp_posture, c.kd_posture, c.w_swing,
+            c.k_angmom, c.kd_contact, self.h]
+        self._act_rows_i = np.ascontiguousarray(self._act_rows, dtype=np.int64)
         self._w_force = np.array([self.cfg.w_com_xy, self.cfg.w_com_xy, self.cfg.w_com_z,
                                   *(3 * [self.cfg.w_angmom])])
+        if self.cfg.compiled:
+            self._warm_up()
+
+    def _warm_up(self) -> None:
+        """Compile (or load from numba's cache) the kernels for these exact array types now, so
+        that the first control tick does not pay for it (~3 s the first time on a machine)."""
+        self.st.update(self.robot.q_stand_pin, np.zeros(self.nv))
+        hold = {s: SwingTarget(self.st.pos[s].copy()) for s in SIDES}
+        for key, mode in self.modes.items():
+            self._build(mode, WBCCommand(p_c_cmd=self.st.com[:2].copy(), stance=key, swing=hold))
+            self._torques(mode)
 
     # ------------------------------------------------------------------ tick
     def step(self, cmd: WBCCommand, q: np.ndarray | None = None,
@@ -121,7 +145,13 @@ class WholeBodyController:
 
     # ------------------------------------------------------------------ problem
     def _build(self, mode: ModeQP, cmd: WBCCommand) -> np.ndarray:
-        """Fill mode's H, g, A, b, C, l, u at the current state; returns the CoM acc asked (3,)."""
+        """Fill mode's H, g, A, b, C, l, u at the current state; returns the CoM acc asked (3,).
+
+        WBCConfig.compiled selects wbc.kernels.fill_mode, else the numpy build below (the
+        reference the tests hold the kernel to).
+        """
+        if self.cfg.compiled:
+            return self._build_compiled(mode, cmd)
         mode.H.fill(0.0)
         mode.g.fill(0.0)
         self._regularise(mode)
@@ -129,8 +159,35 @@ class WholeBodyController:
         a_com = self._force_tasks(mode, cmd)
         self._constraints(mode)
         for side in mode.stance:
-            fz = min(self.cfg.f_max, cmd.fz_max.get(side, np.inf) / 4.0)
-            mode.set_fz_max(side, max(fz, self.cfg.f_min))
+            mode.set_fz_max(side, self._fz_cap(side, cmd))
+        return a_com
+
+    def _fz_cap(self, side: str, cmd: WBCCommand) -> float:
+        """Per-corner normal-force cap N of stance sole `side` (WBCCommand.fz_max / 4)."""
+        fz = min(self.cfg.f_max, cmd.fz_max.get(side, np.inf) / 4.0)
+        return max(fz, self.cfg.f_min)
+
+    def _build_compiled(self, mode: ModeQP, cmd: WBCCommand) -> np.ndarray:
+        st, cfg, key = self.st, self.cfg, mode.stance
+        R_ref = self.R_base_stand if cmd.base_rotation is None else cmd.base_rotation
+        a_base = tasks.base_acc_ref(st, R_ref, cfg)
+        q_ref = self.robot.q_stand_pin if cmd.posture_ref is None else cmd.posture_ref
+        swing_rows = self._swing_rows[key]
+        for i in swing_rows:
+            s = SIDES[i]
+            self._a_swing[i] = tasks.swing_acc_ref(st, s, cmd.swing.get(s, self._hold.get(s)), cfg)
+        z_ref = self.robot.com_height if cmd.com_height_ref is None else cmd.com_height_ref
+        a_com = tasks.com_acc_ref(st, np.asarray(cmd.p_c_cmd, float), self.robot.omega, z_ref, cfg)
+        caps = self._caps[key]
+        for i, side in enumerate(key):
+            caps[i] = self._fz_cap(side, cmd)
+        s0, s1 = SIDES.index(key[0]), SIDES.index(key[-1]) + 1
+        kernels.fill_mode(
+            mode.H, mode.g, mode.A, mode.b, mode.C, mode.l, mode.u, self._diag[key], mode.n_fric,
+            s0, s1, caps, self._par, st.M, st.nle, st.J_all, st.drift_all, st.vel_all, st.pos_all,
+            st.corners_all, st.com, st.L, st.q, st.v, q_ref, a_base, swing_rows, self._a_swing,
+            a_com, self.gravity, self._w_force, self.damping_pin, self.tau_max_pin,
+            self._Jc[:mode.nf], self._bias)
         return a_com
 
     def _diagonal(self, mode: ModeQP) -> np.ndarray:
@@ -198,6 +255,11 @@ class WholeBodyController:
         Rows in Pinocchio joint order, returned in MuJoCo actuator order. The damping term
         cancels MuJoCo's joint damping (integrated implicitly by implicitfast, hence h vdot).
         """
+        if self.cfg.compiled:
+            tau = np.empty(self.nu)  # handed out (WBCOutput.tau, the fallback's last torques)
+            self._excess = max(kernels.torques(mode.C, mode.x, self._bias, mode.n_fric,
+                                               self._act_rows_i, self.tau_max, tau), 0.0)
+            return tau
         tau = (mode.C[mode.n_fric:] @ mode.x + self._bias)[self._act_rows]
         self._excess = max(float((np.abs(tau) - self.tau_max).max()), 0.0)
         return np.clip(tau, -self.tau_max, self.tau_max, out=tau)

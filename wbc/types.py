@@ -20,7 +20,8 @@ class WBCConfig:
     cCoP task (eq. 3.9), w_com_z height, w_angmom centroidal angular momentum rate, w_base trunk
     orientation, w_swing swing sole 6D, w_posture joints, w_reg_vdot / w_reg_f regularisation.
     Gains: kp 1/s^2, kd 1/s; k_angmom 1/s (L' = -k_angmom L).
-    Solver: ProxQP dense eps_abs, eps_rel, max_iter.
+    Solver: ProxQP dense eps_abs, eps_rel, max_iter; compiled: fill the QP with the numba
+    kernels of wbc.kernels (False: the numpy reference build).
     """
 
     mu: float = 0.7
@@ -47,6 +48,7 @@ class WBCConfig:
     eps_abs: float = 1e-6
     eps_rel: float = 0.0
     max_iter: int = 200
+    compiled: bool = True
     torque_limit_scale: float = 1.0
 
 

@@ -1,0 +1,179 @@
+"""Compiled (numba) fill of one contact mode's QP and of the torques: the 1 kHz hot path.
+
+`fill_mode` writes exactly what WholeBodyController's numpy build writes (wbc.controller, the
+reference the tests compare it with to 1e-12): the regularisation diagonal, the trunk, posture and
+swing tasks on vdot, the centroidal task on the corner forces, the floating-base and stance-sole
+equalities, the torque rows and their bounds, and the normal-force caps. Python would spend about
+90 us per tick on the ~70 small numpy calls this replaces (measured in the walk loop).
+
+Layout (wbc.qp.ModeQP): x = [vdot (nv), f (3 per corner, 4 corners per stance sole)]; stance
+soles are consecutive in the stacked sole buffers of WholeBodyState, from sole index s0 to s1 - 1.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+# Indices into the scalar parameter vector `par` of fill_mode.
+P_MASS, P_W_BASE, P_W_POSTURE, P_KP_POSTURE, P_KD_POSTURE, P_W_SWING = range(6)
+P_K_ANGMOM, P_KD_CONTACT, P_H = 6, 7, 8
+N_PAR = 9
+
+
+@njit(cache=True)
+def _skew_times(r: np.ndarray, i: int, col: np.ndarray) -> float:
+    """Row i of [r]x applied to col (3,): ([r]x col)_i = (r x col)_i."""
+    if i == 0:
+        return r[1] * col[2] - r[2] * col[1]
+    if i == 1:
+        return r[2] * col[0] - r[0] * col[2]
+    return r[0] * col[1] - r[1] * col[0]
+
+
+@njit(cache=True)
+def _corner_jacobians(J_all, pos_all, corners_all, s0, s1, out):
+    """out (12 ns, nv) <- linear Jacobians of the stance corners: J_lin - [r]x J_ang."""
+    nv = J_all.shape[1]
+    r = np.empty(3)
+    col = np.empty(3)
+    for s in range(s0, s1):
+        for c in range(4):
+            k = 4 * (s - s0) + c
+            for j in range(3):
+                r[j] = corners_all[4 * s + c, j] - pos_all[s, j]
+            for q in range(nv):
+                for j in range(3):
+                    col[j] = J_all[6 * s + 3 + j, q]
+                for i in range(3):
+                    out[3 * k + i, q] = J_all[6 * s + i, q] - _skew_times(r, i, col)
+
+
+@njit(cache=True)
+def _centroidal_task(H, g, nv, corners_all, s0, s1, com, L, a_com, gravity, w_force, par):
+    """H[nv:, nv:] += A^T W A, g[nv:] -= A^T W b for A = [sum f; sum (p - c) x f] / m."""
+    mass = par[P_MASS]
+    ncorner = 4 * (s1 - s0)
+    nf = 3 * ncorner
+    A = np.zeros((6, nf))
+    e = np.zeros(3)
+    for k in range(ncorner):
+        r = (corners_all[4 * s0 + k] - com) / mass
+        for j in range(3):
+            A[j, 3 * k + j] = 1.0 / mass
+            e[:] = 0.0
+            e[j] = 1.0
+            for i in range(3):
+                A[3 + i, 3 * k + j] = _skew_times(r, i, e)
+    b = np.empty(6)
+    for i in range(3):
+        b[i] = a_com[i] - gravity[i]
+        b[3 + i] = -par[P_K_ANGMOM] * L[i] / mass
+    for p in range(nf):
+        for q in range(nf):
+            acc = 0.0
+            for i in range(6):
+                acc += A[i, p] * w_force[i] * A[i, q]
+            H[nv + p, nv + q] += acc
+        acc = 0.0
+        for i in range(6):
+            acc += A[i, p] * w_force[i] * b[i]
+        g[nv + p] -= acc
+
+
+@njit(cache=True)
+def _joint_tasks(H, g, nv, par, a_base, q, v, q_ref, swing_rows, a_swing, J_all, drift_all):
+    """Trunk (g[3:6]), posture (g[6:nv]) and swing-sole tasks (H[:nv, :nv], g[:nv])."""
+    for i in range(3):
+        g[3 + i] -= par[P_W_BASE] * a_base[i]
+    kp, kd, w = par[P_KP_POSTURE], par[P_KD_POSTURE], par[P_W_POSTURE]
+    for j in range(6, nv):
+        g[j] -= w * (kp * (q_ref[j + 1] - q[j + 1]) - kd * v[j])
+    ws = par[P_W_SWING]
+    for s in swing_rows:  # sole index of each swing side (a_swing row)
+        J = J_all[6 * s:6 * s + 6]
+        a = a_swing[s] - drift_all[6 * s:6 * s + 6]
+        for p in range(nv):
+            for qq in range(p, nv):
+                acc = 0.0
+                for i in range(6):
+                    acc += J[i, p] * J[i, qq]
+                H[p, qq] += ws * acc
+                if qq != p:
+                    H[qq, p] += ws * acc
+            acc = 0.0
+            for i in range(6):
+                acc += J[i, p] * a[i]
+            g[p] -= ws * acc
+
+
+@njit(cache=True)
+def _constraints(A, b, C, l, u, nv, n_fric, M, nle, J_all, drift_all, vel_all, s0, s1, Jc,
+                 damping, tau_max, v, bias, par):
+    """Floating-base and stance-sole equalities, torque rows and their bounds (wbc.qp)."""
+    nf = Jc.shape[0]
+    nu = nv - 6
+    for i in range(6):
+        for q in range(nv):
+            A[i, q] = M[i, q]
+        b[i] = -nle[i]
+        for p in range(nf):
+            A[i, nv + p] = -Jc[p, i]
+    for r in range(nu):
+        row = n_fric + r
+        for q in range(nv):
+            C[row, q] = M[6 + r, q]
+        C[row, 6 + r] += par[P_H] * damping[r]
+        for p in range(nf):
+            C[row, nv + p] = -Jc[p, 6 + r]
+        bias[r] = damping[r] * v[6 + r] + nle[6 + r]
+        l[row] = -tau_max[r] - bias[r]
+        u[row] = tau_max[r] - bias[r]
+    kdc = par[P_KD_CONTACT]
+    for k in range(6 * (s1 - s0)):
+        src = 6 * s0 + k
+        for q in range(nv):
+            A[6 + k, q] = J_all[src, q]
+        b[6 + k] = -kdc * vel_all[src] - drift_all[src]
+
+
+@njit(cache=True)
+def fill_mode(H, g, A, b, C, l, u, diag, n_fric, s0, s1, fz_caps, par, M, nle, J_all,
+              drift_all, vel_all, pos_all, corners_all, com, L, q, v, q_ref, a_base, swing_rows,
+              a_swing, a_com, gravity, w_force, damping, tau_max, Jc, bias):
+    """Fill a mode's (H, g, A, b, C torque rows, l, u) at the current state (see module doc).
+
+    fz_caps (ns,) N: per-corner normal-force cap of each stance sole; Jc (12 ns, nv) and bias
+    (nu,) are outputs too (corner Jacobians and the torque bias for `torques`).
+    """
+    n = H.shape[0]
+    nv = M.shape[0]
+    H[:, :] = 0.0
+    g[:] = 0.0
+    for i in range(n):
+        H[i, i] = diag[i]
+    _joint_tasks(H, g, nv, par, a_base, q, v, q_ref, swing_rows, a_swing, J_all, drift_all)
+    _centroidal_task(H, g, nv, corners_all, s0, s1, com, L, a_com, gravity, w_force, par)
+    _corner_jacobians(J_all, pos_all, corners_all, s0, s1, Jc)
+    _constraints(A, b, C, l, u, nv, n_fric, M, nle, J_all, drift_all, vel_all, s0, s1, Jc,
+                 damping, tau_max, v, bias, par)
+    for s in range(s1 - s0):
+        for c in range(4):
+            u[20 * s + 5 * c] = fz_caps[s]
+
+
+@njit(cache=True)
+def torques(C, x, bias, n_fric, act_rows, tau_max_act, out) -> float:
+    """out (nu,) <- (C_tau x + bias)[act_rows] clipped to +-tau_max_act; returns the largest
+    excess max(|tau| - tau_max, 0) N m before clipping."""
+    excess = 0.0
+    for a in range(act_rows.shape[0]):
+        r = act_rows[a]
+        acc = bias[r]
+        row = n_fric + r
+        for p in range(x.shape[0]):
+            acc += C[row, p] * x[p]
+        lim = tau_max_act[a]
+        excess = max(excess, abs(acc) - lim)
+        out[a] = min(max(acc, -lim), lim)
+    return excess
