@@ -3,8 +3,10 @@
 import numpy as np
 import pytest
 
-from controller.linear_loop import Injected, simulate
+from controller.linear_loop import Injected, simulate, worst_case_injection
 from controller.models import CoMModel, ModelError, closed_loop
+from controller.mrpi import ratio
+from controller.optimal import optimal_gains
 from controller.regions import sample_stable_gains, stable_region
 from controller.uncertainty import SourceBounds, delay_window, u_peak
 
@@ -106,3 +108,37 @@ def test_unknown_estimation_component_is_refused():
         SourceBounds(est_peak={"xi": 0.01}).est_vector(make_model("pcc"))
     with pytest.raises(ModelError, match="a_peak"):
         SourceBounds(a_peak=-1.0)
+
+
+@pytest.mark.parametrize("delay", [0.004, 0.01, 0.013, 0.03, 0.05])
+def test_delay_over_bounds_the_ccop_by_twice_the_predictor_mismatch_and_not_the_com(delay):
+    """Actuation a^ and a delay, optimal gains. The actuation errors of the last delta, not yet
+    seen by the feedback, do not move the current cCoP error (exactly zero for the periods whose
+    sensed state predates them), while (3.63) counts each once through the state and once
+    through the predictor's mismatch: the exact worst case (impulse responses) of the cCoP
+    error is the certified (1 + r_K) u_peak less 2 sum_j |K piece_j| a^ (less a further < 1e-4
+    where the tail of the response changes sign). On the CoM row both paths push the same way:
+    a steady a^ reaches the bound."""
+    model, tau, a_peak = make_model("pcc"), 0.01, 0.008
+    sources = SourceBounds(a_peak=a_peak, delay=delay)
+    gains = optimal_gains(model, tau, sources).gains
+    a, b = model.discretise(tau)
+    k_row = gains.row("pcc")
+    a_k = closed_loop(a, b, k_row)
+    peak = u_peak(model, gains, tau, sources)
+    pieces = delay_window(model, tau, delay)[1]
+    mismatch = sum(abs(float(k_row @ p)) for p in pieces)
+    pc_bound = (1.0 + ratio(a_k, b, k_row)) * peak
+    c_bound = ratio(a_k, b, np.array([1.0, 0.0])) * peak
+    for target, bound in ((None, pc_bound - 2.0 * mismatch * a_peak),
+                          (np.array([1.0, 0.0]), c_bound)):
+        log = simulate(model, gains, tau, delay, worst_case_injection(
+            model, gains, tau, delay, 3000, {"a": a_peak}, target))
+        reached = abs(log.u_err[-1] if target is None else log.x_err[-1] @ target)
+        assert bound * (1 - 1e-3) <= reached <= bound * (1 + 1e-9)
+    impulse = Injected.zeros(50, 2)
+    impulse.a[0] = 1.0
+    u_err = simulate(model, gains, tau, delay, impulse).u_err
+    blind = int(np.floor(delay / tau + 1e-9))  # periods whose sensed state predates the impulse
+    np.testing.assert_allclose(u_err[1:blind + 1], 0.0, atol=1e-12)
+    assert abs(u_err[blind + 1]) > 1e-3  # then the feedback reacts
