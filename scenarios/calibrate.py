@@ -10,8 +10,16 @@ and written to ``wbc/budgets/<robot>.json`` under ``"zoh_equivalent"``:
 - standing: 5 s under a cCoP command jumping by +-2 cm (random sign per axis) every 10 ms;
 - standing_compliant: 5 s on the compliant ground with the Pd->XP model under a +-5 mm
   random-extreme actuation error (its residual orthogonal to B is measured too);
-- walking: 10 s of MPC walking at 0.2 m/s with no injected disturbance (a declared 5 mm
-  actuation bound, not injected, gives the MPC realistic margins).
+- walking: the largest error over two 10 s MPC walks at 0.2 m/s, one with no injected
+  disturbance (a declared 5 mm actuation bound, not injected, gives the MPC realistic margins),
+  one under a 4 mm uniform actuation error; it serves walks up to 0.2 m/s. One walk alone leaves
+  the budget to the details of one trajectory (measured: 1.89 mm undisturbed, 2.13 mm with the
+  actuation error);
+- walking_fast: the same at 0.3 m/s, for walks faster than 0.2 and up to 0.3 m/s (touchdowns
+  are harder: 6.1 mm measured).
+
+A calibration is one override dict or a list of them (the budget is then the maximum over the
+runs, and "runs" records each run's own maximum).
 
     python -m scenarios.calibrate [--robot talos]
 """
@@ -42,9 +50,21 @@ CALIBRATIONS = {
     "standing_compliant": {"duration": 5.0, "ground": "compliant", "model": "pdxp",
                            "gains": {"mode": "fixed", "k": 2.0, "lam": 0.0},
                            "actuation": {"peak": 0.005, "profile": "random-extreme"}},
-    "walking": {"duration": 10.0, "walk": {"enabled": True, "speed": 0.2, "steps": 10},
-                "actuation": {"peak": 0.005, "profile": "none"}},
+    "walking": [
+        {"duration": 10.0, "walk": {"enabled": True, "speed": 0.2, "steps": 10},
+         "actuation": {"peak": 0.005, "profile": "none"}},
+        {"duration": 10.0, "walk": {"enabled": True, "speed": 0.2, "steps": 10}, "seed": 1,
+         "actuation": {"peak": 0.004, "profile": "uniform"}},
+    ],
+    "walking_fast": [
+        {"duration": 10.0, "walk": {"enabled": True, "speed": 0.3, "steps": 10},
+         "actuation": {"peak": 0.005, "profile": "none"}},
+        {"duration": 10.0, "walk": {"enabled": True, "speed": 0.3, "steps": 10}, "seed": 1,
+         "actuation": {"peak": 0.004, "profile": "uniform"}},
+    ],
 }
+# the fastest walk each walking calibration covers [m/s]
+WALKING_SPEEDS = {"walking": 0.2, "walking_fast": 0.3}
 
 
 def zoh_error(run_dir: Path) -> np.ndarray:
@@ -76,24 +96,33 @@ def force_lag_calibrations(lag: float) -> dict[str, dict]:
     }
 
 
-def calibrate(robot: str, calibrations: dict[str, dict]) -> dict:
+def calibrate(robot: str, calibrations: dict[str, dict | list[dict]]) -> dict:
     """Run the calibrations; return {name: {"max", "p99", "w_perp_max", ...}} [m]."""
     out = {}
     with tempfile.TemporaryDirectory() as tmp:
-        for name, overrides in calibrations.items():
-            raw = {"name": f"calibrate-{name}", "plant": "mujoco", "robot": robot,
-                   "tau": 0.01, "seed": 0, "record": {"rerun": False}, **overrides}
-            summary = run(config.resolve(raw), Path(tmp) / name, quiet=True, budget=NO_BUDGET)
-            if summary["fell"] or summary.get("error"):
-                raise RuntimeError(f"calibration {name}: the robot fell or the run failed "
-                                   f"({summary.get('error') or 'fell'}); budget not written")
-            e = zoh_error(Path(tmp) / name)
-            w_perp = w_perp_max(Path(tmp) / name)
+        for name, runs in calibrations.items():
+            runs = runs if isinstance(runs, list) else [runs]
+            measured = [_measure(robot, f"{name}-{i}", o, Path(tmp)) for i, o in enumerate(runs)]
+            e = np.concatenate([m[0] for m in measured])
             out[name] = {"max": float(e.max()), "p99": float(np.percentile(e, 99)),
-                         "w_perp_max": w_perp,
-                         "ticks": int(e.shape[0]), "fell": summary["fell"],
-                         "cop_realisation_max_m": summary["cop_realisation"]["max_m"]}
+                         "w_perp_max": max(m[1] for m in measured),
+                         "ticks": int(e.shape[0]), "fell": False,
+                         "cop_realisation_max_m": max(m[2] for m in measured)}
+            if len(runs) > 1:
+                out[name]["runs"] = [float(m[0].max()) for m in measured]
     return out
+
+
+def _measure(robot: str, name: str, overrides: dict, tmp: Path) -> tuple[np.ndarray, float, float]:
+    """One calibration run: (zoh errors (N, 2) m, w_perp max m, instantaneous cop error max m)."""
+    raw = {"name": f"calibrate-{name}", "plant": "mujoco", "robot": robot,
+           "tau": 0.01, "seed": 0, "record": {"rerun": False}, **overrides}
+    summary = run(config.resolve(raw), tmp / name, quiet=True, budget=NO_BUDGET)
+    if summary["fell"] or summary.get("error"):
+        raise RuntimeError(f"calibration {name}: the robot fell or the run failed "
+                           f"({summary.get('error') or 'fell'}); budget not written")
+    return (zoh_error(tmp / name), w_perp_max(tmp / name),
+            summary["cop_realisation"]["max_m"])
 
 
 def main() -> int:

@@ -149,6 +149,19 @@ def budget_key(cfg: dict[str, Any]) -> str:
     return key
 
 
+def walking_key(cfg: dict[str, Any]) -> str:
+    """The walking calibration whose speed range covers walk.speed (scenarios.calibrate)."""
+    from scenarios.calibrate import WALKING_SPEEDS
+
+    speed = abs(cfg["walk"]["speed"])
+    for key, fastest in sorted(WALKING_SPEEDS.items(), key=lambda kv: kv[1]):
+        if speed <= fastest + 1e-9:
+            return key
+    raise scenario_config.ScenarioError(
+        f"walk.speed: {cfg['walk']['speed']:g} m/s has no measured WBC budget; valid: |speed| <= "
+        f"{max(WALKING_SPEEDS.values()):g} m/s (scenarios.calibrate measures the budgets)")
+
+
 def wbc_budget(cfg: dict[str, Any]) -> tuple[float, float, float | None]:
     """The robot's measured WBC budgets [m] for this scenario: (zoh, instantaneous, w_perp).
 
@@ -180,7 +193,7 @@ def wbc_budget(cfg: dict[str, Any]) -> tuple[float, float, float | None]:
             "contact departs from the first-order lag of eq. 3.4); valid: ground = \"stiff\"")
     if cfg["walk"]["enabled"]:
         inst = max(measured["single_support"]["max"], measured["double_support"]["max"])
-        return zoh.get("walking", {}).get("max", 0.0), inst, None
+        return zoh.get(walking_key(cfg), {}).get("max", 0.0), inst, None
     if cfg["ground"] == "compliant":
         comp = zoh.get("standing_compliant", {})
         return comp.get("max", 0.0), measured["standing"]["max"], comp.get("w_perp_max")

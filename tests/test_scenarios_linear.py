@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+import wbc
 from scenarios import config, source_table
 from scenarios.cli import main as cli
 from scenarios.commands import available
@@ -148,3 +149,21 @@ def test_source_table_delay_cases_are_tight_on_the_linear_plant(label, tmp_path)
         assert tightness < 0.8, "the bound got tighter: drop the case from CONSERVATIVE"
     else:
         assert tightness >= 0.9
+
+
+def test_walking_budget_is_chosen_by_speed_and_refused_past_the_measured_range():
+    """A walk uses the calibration measured at or above its speed; faster has no budget."""
+    from scenarios.calibrate import CALIBRATIONS, WALKING_SPEEDS
+    from scenarios.runner import wbc_budget
+
+    def cfg(speed):
+        return config.resolve({"name": "w", "plant": "mujoco", "walk": {"enabled": True,
+                                                                          "speed": speed}})
+
+    assert set(WALKING_SPEEDS) <= set(CALIBRATIONS)
+    budgets = wbc.budget("talos")["zoh_equivalent"]
+    assert wbc_budget(cfg(0.1))[0] == budgets["walking"]["max"]
+    assert wbc_budget(cfg(-0.2))[0] == budgets["walking"]["max"]
+    assert wbc_budget(cfg(0.25))[0] == budgets["walking_fast"]["max"]
+    with pytest.raises(config.ScenarioError, match=r"walk.speed: 0.35 .*<= 0.3"):
+        wbc_budget(cfg(0.35))
