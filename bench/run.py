@@ -6,6 +6,7 @@ Benchmarks report times; they assert nothing (timed unit tests would be flaky on
 from __future__ import annotations
 
 import json
+import os
 import runpy
 import sys
 import tempfile
@@ -14,16 +15,24 @@ from pathlib import Path
 BENCHES = ("bench.bench_bounds", "bench.bench_robots", "bench.bench_wbc", "bench.bench_mpc")
 
 
-def closed_loop() -> None:
-    """The walk scenario with recording on: RTF and where the time goes."""
+def closed_loop(repeats: int = 3) -> None:
+    """The walk scenario with recording on, `repeats` times: RTF each time (it varies with the
+    machine's load, printed beside it) and where the time goes in the median run."""
     from scenarios import config
     from scenarios.commands import available
     from scenarios.runner import run
 
+    timings = []
     with tempfile.TemporaryDirectory() as tmp:
-        summary = run(config.load(available()["walk"]), Path(tmp) / "walk", quiet=True)
-    print("closed loop (walk, 10 s, recording on):")
-    print(json.dumps(summary["timing"], indent=2))
+        for i in range(repeats):
+            load = os.getloadavg()[0]
+            summary = run(config.load(available()["walk"]), Path(tmp) / f"walk-{i}", quiet=True)
+            timings.append(summary["timing"])
+            print(f"run {i}: real-time factor {summary['timing']['real_time_factor']:.2f} "
+                  f"(load average before: {load:.2f})", flush=True)
+    timings.sort(key=lambda t: t["real_time_factor"])
+    print("closed loop (walk, 10 s, recording on), median run:")
+    print(json.dumps(timings[len(timings) // 2], indent=2))
 
 
 def main() -> int:
