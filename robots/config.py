@@ -54,9 +54,30 @@ class RobotConfig:
     armature_from_srdf: bool = False
 
 
-# Measured CoP convergence rates on the compliant ground, 1/s (robots.identify.fit_gamma).
-GAMMA_TALOS = 58.7  # fit against the stiff ground of GROUNDS (impedance 0.99-0.9999)
-GAMMA_G1 = 4.95  # poorly conditioned first-order fit (587 against a softer reference): do not trust
+# Measured cCoP convergence rate on the compliant ground, 1/s (wbc.identify.identify_gamma: a 2 cm
+# command step under the WBC, fit residual 6.4 % of the step). G1 has none: its 35 kg barely
+# compresses the pads (fitted 1107 1/s, as lag-free as the stiff ground's fit), so Pd->XP on G1's
+# compliant ground is refused.
+GAMMA_TALOS = 127.2
+
+
+@dataclass(frozen=True)
+class PadConfig:
+    """Compliant pad under each sole: a plate on slide-z + hinge-y (pitch) + hinge-x (roll)
+    joints at the sole centre, each a spring-damper, contacting the floor stiffly.
+
+    stiffness_z N/m per sole; the hinges get the moments of a uniform spring bed over the sole
+    rectangle (k_z (2 h)^2 / 12 per axis); damping = stiffness / rate (rate 1/s, every axis);
+    mass kg of each plate (taken off the foot link, so the total mass is unchanged);
+    pad_omega rad/s: each pad joint gets the armature k / pad_omega^2, so that the plate's own
+    oscillation is resolved by the 1 ms step (a 0.05 kg plate on these springs rings at ~1800
+    rad/s); armature is joint-space inertia only, the robot's momentum balance is unchanged.
+    """
+
+    stiffness_z: float
+    rate: float
+    mass: float = 0.05
+    pad_omega: float = 300.0
 
 
 @dataclass(frozen=True)
@@ -67,7 +88,7 @@ class GroundConfig:
     solimp: MuJoCo impedance (dmin, dmax, width m, midpoint, power).
     solref_friction: solref of the tangential (friction) directions (None: same as solref).
     gamma: CoP convergence rate of thesis eq. 3.4, p' = gamma (p_des - p), 1/s; measured by
-        `robots.identify_gamma` (None: treated as rigid).
+        `wbc.identify.identify_gamma` (None: treated as rigid).
     """
 
     name: str
@@ -76,6 +97,7 @@ class GroundConfig:
     friction: float = 1.0
     solref_friction: tuple[float, float] | None = None
     gamma: dict[str, float] = field(default_factory=dict)
+    pads: PadConfig | None = None
 
 
 # TALOS foot (URDF leg_*_6_link collision mesh talos_data/meshes/v2/ankle_X_collision.stl, measured
@@ -146,18 +168,21 @@ ALIASES: dict[str, str] = {"talos_reduced": "talos", "g1_29dof": "g1"}
 # with the default impedance (0.9, 0.95), 1.7 mm with (0.99, 0.9999), 17 um with (0.9999,
 # 0.99999); but the near-rigid contact makes load transfers between feet chatter (0.2 m spikes of
 # the realised cCoP in the single-support manoeuvre) where (0.99, 0.9999) gives 12 mm.
-# Compliant: timeconst 0.02 s, dampratio 0.5 and a LOW impedance 0.1. MuJoCo's impedance d is the
-# fraction of the rigid constraint force applied at once; with the default 0.9-0.95 the CoP shows
-# no lag whatever solref is (measured: gamma at the 2000 1/s fit bound), so a low d is what makes
-# the contact behave like a spring-damper. Feet sink ~2 mm, the PD-held robot still stands.
-# Friction keeps the stiff solref (elliptic cones, separate solreffriction): no foot creep.
-# gamma (1/s, eq. 3.4) per robot: measured by robots.identify.fit_gamma (tests re-measure it).
+# Compliant: each sole rests on a sprung, damped pad (PadConfig: 1e6 N/m per sole, it sinks 0.44 mm
+# under TALOS's weight on one foot; damping rate 50 1/s) that touches the floor with the stiff
+# contact parameters. An earlier compliant ground was MuJoCo's soft contact (impedance 0.1): its
+# contact force mixes in 90 % of the unconstrained acceleration at once, so the realised cCoP jumped
+# the wrong way by 4-8 cm under a 2 cm command step and no first-order lag described it (budget
+# 16.5 mm, pc bound 57 mm). On the pads the realised cCoP is a first-order lag of the command
+# (fit residual 6 %, no wrong-way jump), as eq. 3.4 models it. Softer pads (3e5 N/m) bring a
+# wrong-way jump back: the rotational stiffness must stay well above m g h.
+# gamma (1/s, eq. 3.4) per robot: measured by wbc.identify.identify_gamma (tests re-measure it).
 GROUNDS: dict[str, GroundConfig] = {
     "stiff": GroundConfig(
         "stiff", solref=(0.005, 1.0), solimp=(0.99, 0.9999, 0.001, 0.5, 2.0)
     ),
     "compliant": GroundConfig(
-        "compliant", solref=(0.02, 0.5), solimp=(0.1, 0.1, 0.001, 0.5, 2.0),
-        solref_friction=(0.005, 1.0), gamma={"talos": GAMMA_TALOS, "g1": GAMMA_G1},
+        "compliant", solref=(0.005, 1.0), solimp=(0.99, 0.9999, 0.001, 0.5, 2.0),
+        gamma={"talos": GAMMA_TALOS}, pads=PadConfig(stiffness_z=1.0e6, rate=50.0, pad_omega=60.0),
     ),
 }

@@ -17,6 +17,8 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
+from robots.mjmodel import PAD_PREFIX
+
 
 @dataclass(frozen=True)
 class JointMap:
@@ -33,11 +35,16 @@ class JointMap:
     mj_v: np.ndarray
     act_pin_v: np.ndarray
     act_mj_v: np.ndarray
+    mj_nq: int = 0
+    mj_nv: int = 0
+    pin_nq: int = 0
+    pin_nv: int = 0
 
     @classmethod
     def build(cls, pm: pin.Model, mm: mujoco.MjModel) -> JointMap:
         """Match hinge joints of `mm` to Pinocchio joints of the same name."""
-        hinges = [j for j in range(mm.njnt) if mm.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]
+        hinges = [j for j in range(mm.njnt) if mm.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE
+                  and not mm.joint(j).name.startswith(PAD_PREFIX)]
         names = tuple(mm.joint(j).name for j in hinges)
         if sorted(names) != sorted(pm.names[2:]):
             raise ValueError("MuJoCo and Pinocchio joint sets differ")
@@ -52,11 +59,12 @@ class JointMap:
             mj_v=np.array([mm.jnt_dofadr[j] for j in hinges]),
             act_pin_v=np.array([pm.idx_vs[i] for i in act_pid]),
             act_mj_v=np.array([mm.jnt_dofadr[j] for j in act_j]),
+            mj_nq=mm.nq, mj_nv=mm.nv, pin_nq=pm.nq, pin_nv=pm.nv,
         )
 
     def q_pin_to_mj(self, q: np.ndarray) -> np.ndarray:
-        """Pinocchio configuration (nq,) -> MuJoCo qpos (nq,)."""
-        out = np.empty_like(q)
+        """Pinocchio configuration (nq,) -> MuJoCo qpos (mj nq,); MuJoCo-only joints at 0."""
+        out = np.zeros(self.mj_nq)
         out[:3] = q[:3]
         out[3] = q[6]
         out[4:7] = q[3:6]
@@ -64,8 +72,8 @@ class JointMap:
         return out
 
     def q_mj_to_pin(self, q: np.ndarray) -> np.ndarray:
-        """MuJoCo qpos (nq,) -> Pinocchio configuration (nq,)."""
-        out = np.empty_like(q)
+        """MuJoCo qpos (mj nq,) -> Pinocchio configuration (nq,)."""
+        out = np.empty(self.pin_nq)
         out[:3] = q[:3]
         out[3:6] = q[4:7]
         out[6] = q[3]
@@ -73,16 +81,16 @@ class JointMap:
         return out
 
     def v_pin_to_mj(self, v: np.ndarray, q_pin: np.ndarray) -> np.ndarray:
-        """Pinocchio velocity (nv,) at Pinocchio configuration q_pin -> MuJoCo qvel (nv,)."""
-        out = np.empty_like(v)
+        """Pinocchio velocity (nv,) at Pinocchio configuration q_pin -> MuJoCo qvel (mj nv,)."""
+        out = np.zeros(self.mj_nv)
         out[:3] = _rot_pin(q_pin) @ v[:3]
         out[3:6] = v[3:6]
         out[self.mj_v] = v[self.pin_v]
         return out
 
     def v_mj_to_pin(self, v: np.ndarray, q_mj: np.ndarray) -> np.ndarray:
-        """MuJoCo qvel (nv,) at MuJoCo qpos q_mj -> Pinocchio velocity (nv,)."""
-        out = np.empty_like(v)
+        """MuJoCo qvel (mj nv,) at MuJoCo qpos q_mj -> Pinocchio velocity (nv,)."""
+        out = np.empty(self.pin_nv)
         out[:3] = _rot_mj(q_mj).T @ v[:3]
         out[3:6] = v[3:6]
         out[self.pin_v] = v[self.mj_v]

@@ -70,15 +70,51 @@ def _strip_urdf_geoms(spec: mujoco.MjSpec, mesh_collisions: str) -> None:
             g.group = 1
 
 
+PAD_PREFIX = "pad_"
+
+
+def pad_joint_names(side: str) -> tuple[str, str, str]:
+    """The MuJoCo-only joints (slide z, hinge y, hinge x) of the compliant pad under `side`."""
+    return tuple(f"{PAD_PREFIX}{side}_{a}" for a in ("z", "pitch", "roll"))
+
+
+def _add_pad(spec: mujoco.MjSpec, body, side: str, sole, pads, hz: float):
+    """A plate body under the sole on spring-damper joints; returns the body carrying the box."""
+    hx, hy = sole.half_size
+    k_z = pads.stiffness_z
+    k = {"z": k_z, "pitch": k_z * (2 * hx) ** 2 / 12, "roll": k_z * (2 * hy) ** 2 / 12}
+    pad = body.add_body(name=f"{PAD_PREFIX}{side}", pos=[*sole.centre, 0.0])
+    m = pads.mass
+    pad.mass = m
+    pad.inertia = [m * (hy**2 + hz**2) / 3, m * (hx**2 + hz**2) / 3, m * (hx**2 + hy**2) / 3]
+    pad.ipos = [0, 0, hz]
+    pad.explicitinertial = True
+    axes = {"z": [0, 0, 1], "pitch": [0, 1, 0], "roll": [1, 0, 0]}
+    for name, a in zip(pad_joint_names(side), ("z", "pitch", "roll"), strict=True):
+        j = pad.add_joint(name=name, axis=axes[a], pos=[0, 0, 0],
+                          type=mujoco.mjtJoint.mjJNT_SLIDE if a == "z"
+                          else mujoco.mjtJoint.mjJNT_HINGE)
+        j.stiffness = [k[a], 0.0, 0.0]
+        j.damping = [k[a] / pads.rate, 0.0, 0.0]
+        j.armature = k[a] / pads.pad_omega**2
+    parent = spec.body(sole.parent_link)
+    parent.mass = parent.mass - m
+    return pad
+
+
 def _add_soles(spec: mujoco.MjSpec, cfg: RobotConfig, ground: GroundConfig) -> None:
-    """A site at each sole frame and a box whose bottom face is the sole rectangle."""
+    """A site at each sole frame and a box whose bottom face is the sole rectangle (on a
+    compliant pad body if the ground has pads)."""
     hz = cfg.sole_box_half_height
     for side, sole in cfg.soles.items():
         body = spec.body(sole.frame)
         body.add_site(name=sole_site_name(side), pos=[0, 0, 0], size=[0.005, 0, 0])
-        box = body.add_geom(
+        holder, pos = body, [*sole.centre, hz]
+        if ground.pads is not None:
+            holder, pos = _add_pad(spec, body, side, sole, ground.pads, hz), [0, 0, hz]
+        box = holder.add_geom(
             name=sole_geom_name(side), type=mujoco.mjtGeom.mjGEOM_BOX, group=2,
-            size=[*sole.half_size, hz], pos=[*sole.centre, hz], rgba=[0.2, 0.6, 0.9, 0.5],
+            size=[*sole.half_size, hz], pos=pos, rgba=[0.2, 0.6, 0.9, 0.5],
             mass=0.0, contype=0, conaffinity=0,
         )
         _set_contact(box, ground)
@@ -131,8 +167,8 @@ def build_spec(text: str, cfg: RobotConfig, ground: GroundConfig, effort: dict[s
     spec.worldbody.first_body().add_freejoint(name=FREEJOINT)
     _strip_urdf_geoms(spec, mesh_collisions)
     _add_floor(spec, ground)
-    _add_soles(spec, cfg, ground)
     _set_joints(spec, cfg, effort, armature)
+    _add_soles(spec, cfg, ground)  # after the motors: pad joints are passive
     return spec
 
 

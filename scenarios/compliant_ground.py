@@ -1,7 +1,6 @@
 """Scenario compliant-ground (parameters in compliant_ground.toml, beside this script).
 
-TALOS standing on compliant ground, Pd->XP with its identified gamma; loose: the contact departs
-from the lag (measured 16.5 mm budget).
+TALOS standing on compliant (sprung-pad) ground, Pd->XP with its identified gamma (127 1/s).
 """
 
 from scenarios.script import main

@@ -186,17 +186,22 @@ def wbc_budget(cfg: dict[str, Any]) -> tuple[float, float, float | None]:
         inst = measured["single_support" if cfg["walk"]["enabled"] else "standing"]["max"]
         return zoh[key]["max"], inst, None
     if cfg["walk"]["enabled"] and cfg["ground"] == "compliant":
-        # measured: walking on the compliant ground departs from the Pd->XP lag model by up to
-        # 0.26 m of realised cCoP, so no budget is declared and no certificate is claimed
+        # measured: walking on the pads, each lift-off leaves the leaving pad loaded and the
+        # realised cCoP jumps ~7 cm for ~10 ms (walking budget 56 mm, more than the sole's
+        # half-width), so no budget is declared and no certificate is claimed
         raise scenario_config.ScenarioError(
             "walk.enabled: no measured WBC budget for walking on the compliant ground (its "
-            "contact departs from the first-order lag of eq. 3.4); valid: ground = \"stiff\"")
+            "lift-offs depart from the first-order lag of eq. 3.4); valid: ground = \"stiff\"")
     if cfg["walk"]["enabled"]:
         inst = max(measured["single_support"]["max"], measured["double_support"]["max"])
         return zoh.get(walking_key(cfg), {}).get("max", 0.0), inst, None
     if cfg["ground"] == "compliant":
-        comp = zoh.get("standing_compliant", {})
-        return comp.get("max", 0.0), measured["standing"]["max"], comp.get("w_perp_max")
+        if "standing_compliant" not in zoh:
+            raise scenario_config.ScenarioError(
+                f"ground: no measured WBC budget 'standing_compliant' for {cfg['robot']} on the "
+                "compliant ground; valid: ground = \"stiff\" (scenarios.calibrate measures it)")
+        comp = zoh["standing_compliant"]
+        return comp["max"], measured["standing"]["max"], comp.get("w_perp_max")
     return zoh.get("standing", {}).get("max", 0.0), measured["standing"]["max"], None
 
 

@@ -8,7 +8,6 @@ import pinocchio as pin
 import pytest
 
 import robots
-from robots.config import GROUNDS
 from robots.standing import floor_contacts, pd_gains, pd_torque
 
 NAMES = ["talos", "g1"]
@@ -188,11 +187,21 @@ def test_model_settings(robot):
     assert robot.wbc_budget == {}
 
 
-@pytest.mark.parametrize("name", NAMES)
-def test_gamma_reidentified(name):
-    r = robots.load(name, "compliant")
-    assert r.ground_gamma == GROUNDS["compliant"].gamma[name]
-    assert robots.identify_gamma(r) == pytest.approx(r.ground_gamma, rel=0.2)
+def test_compliant_pads_are_mujoco_only_and_keep_the_models_equal():
+    """The pads' joints exist in MuJoCo only; mass, CoM and the joint maps still agree."""
+    r = robots.load("talos", "compliant")
+    m, pm = r.mj_model, r.pin_model
+    pads = [m.joint(j).name for j in range(m.njnt) if m.joint(j).name.startswith("pad_")]
+    assert len(pads) == 6 and m.nv == pm.nv + 6 and m.nu == pm.nv - 6
+    assert float(m.body_subtreemass[1]) == pytest.approx(pin.computeTotalMass(pm), rel=1e-9)
+    q_mj = r.joints.q_pin_to_mj(r.q_stand_pin)
+    np.testing.assert_allclose(r.joints.q_mj_to_pin(q_mj), r.q_stand_pin, atol=1e-12)
+    d = mujoco.MjData(m)
+    d.qpos[:] = q_mj
+    mujoco.mj_forward(m, d)
+    data = pm.createData()
+    pin.centerOfMass(pm, data, r.q_stand_pin)
+    np.testing.assert_allclose(d.subtree_com[1], data.com[0], atol=1e-4)  # pads at rest length
 
 
 def test_unknown_names():

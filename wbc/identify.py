@@ -1,0 +1,68 @@
+"""Identification of a ground's cCoP lag gamma (thesis eq. 3.4, p' = gamma (p_d - p)) with the WBC.
+
+Experiment: the robot stands under the WBC and CoM feedback (wbc.experiments.run_step); at
+`t_step` the commanded cCoP jumps by `amplitude` m forward for `hold` s. The realised cCoP (from
+the true CoM acceleration, wbc.measure) is fitted, over `window` s from just before the jump, as
+the exact zero-order-hold response of the first-order lag to the logged command. On the stiff
+ground the WBC realises the command within the 1 ms step (gamma at the fit's upper end); on the
+compliant ground (robots.config: sprung pads) the response is a lag whose rate this measures.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import minimize_scalar
+
+from wbc.experiments import run_step
+
+GAMMA_MAX = 5000.0  # 1/s, upper end of the fit (5 time constants in one 1 ms step)
+
+
+@dataclass(frozen=True)
+class LagFit:
+    """gamma 1/s; rel_rms: fit residual rms / step amplitude; the fitted signals (n,) m, time s."""
+
+    gamma: float
+    rel_rms: float
+    t: np.ndarray
+    p_cmd: np.ndarray
+    p_real: np.ndarray
+    p_fit: np.ndarray
+
+
+def lag_response(p_cmd: np.ndarray, p0: float, gamma: float, h: float) -> np.ndarray:
+    """p (n,) of p' = gamma (p_cmd - p) from p[0] = p0, p_cmd held over each step h s (exact)."""
+    a = np.exp(-gamma * h)
+    p = np.empty_like(p_cmd)
+    p[0] = p0
+    for k in range(len(p_cmd) - 1):
+        p[k + 1] = a * p[k] + (1.0 - a) * p_cmd[k]
+    return p
+
+
+def fit_lag(t: np.ndarray, p_cmd: np.ndarray, p_real: np.ndarray, amplitude: float) -> LagFit:
+    """Least-squares gamma of the lag from p_cmd to p_real (n,) sampled at t (n,) s."""
+    h = float(t[1] - t[0])
+
+    def cost(log_gamma: float) -> float:
+        return float(np.sum((lag_response(p_cmd, p_real[0], np.exp(log_gamma), h) - p_real)**2))
+
+    res = minimize_scalar(cost, bounds=(0.0, np.log(GAMMA_MAX)), method="bounded")
+    gamma = float(np.exp(res.x))
+    fit = lag_response(p_cmd, p_real[0], gamma, h)
+    rel = float(np.sqrt(np.mean((fit - p_real)**2)) / abs(amplitude))
+    return LagFit(gamma, rel, t, p_cmd, p_real, fit)
+
+
+def identify_gamma(robot, amplitude: float = 0.02, t_step: float = 0.8, hold: float = 0.15,
+                   window: float = 0.25) -> LagFit:
+    """Measure gamma of `robot`'s ground (see module doc); x axis, the robot's current ground."""
+    log = run_step(robot, amplitude=amplitude, t_step=t_step, hold=hold,
+                   duration=t_step + hold + 0.2)
+    t = np.asarray(log.t)
+    i0 = int(np.searchsorted(t, t_step - 1e-9))
+    w = slice(i0 - 5, i0 + round(window / (t[1] - t[0])))
+    return fit_lag(t[w], np.asarray(log.p_c_cmd)[w, 0], np.asarray(log.p_c_real)[w, 0],
+                   amplitude)
