@@ -555,6 +555,38 @@ def tube_bounds(model: str, a_k, b, k_row, u_peak: float, omega: float | None = 
     return TubeBounds(model, float(u_peak), ratios, {k: v[1] for k, v in ev.items()})
 
 
+def orthogonal_direction(b: np.ndarray) -> np.ndarray:
+    """Unit vector (2,) orthogonal to b (2,)."""
+    d = np.array([-float(b[1]), float(b[0])])
+    return d / np.linalg.norm(d)
+
+
+def orthogonal_peak(b: np.ndarray, w_peak: float) -> float:
+    """Largest |s| of w = s d (d = orthogonal_direction(b)) with every |w_j| <= w_peak."""
+    return float(w_peak) / float(np.abs(orthogonal_direction(b)).max())
+
+
+def orthogonal_bounds(model: str, a_k, b, k_row, w_peak: float,
+                      omega: float | None = None) -> dict:
+    """Bound per key (as ``tube_bounds``) of the error part driven by a residual orthogonal to B.
+
+    The testbed checks x~+ = A_K x~ + B u^ + w with w orthogonal to B and |w_j| <= w_peak (the
+    within-period variation of a realised input, which the ZOH model (3.39) does not have). For
+    n = 2, w = s d with d = ``orthogonal_direction(b)`` and |s| <= ``orthogonal_peak(b,
+    w_peak)``, so its part sum_i A_K^i d s_i of the error is bounded on row L by
+    r_L(d) s_max, r_L(d) = sum_i |L A_K^i d|: the series (4.21) with d in place of B (same
+    closed forms, ``ratio``). The input error u~ = K x~ + u^ (4.8) gets no direct w term. A
+    1-state loop has no direction orthogonal to B: all zero. Total bound: tube_bounds + this.
+    """
+    rows = state_rows(model, omega)
+    rows[_input_key(model)] = _as_row(k_row)
+    b = np.ravel(np.asarray(b, dtype=float))
+    if b.size == 1 or w_peak == 0.0:
+        return {k: 0.0 for k in rows}
+    d, s_max = orthogonal_direction(b), orthogonal_peak(b, w_peak)
+    return {k: ratio(a_k, d, np.array(r)) * s_max for k, r in rows.items()}
+
+
 def variable_bounds(model: str, a_k, b, k_row, u_peak: float, omega: float | None = None) -> dict:
     """Bounds per key (see ``TubeBounds``) of the tracking errors, eqs. (4.9)-(4.14)."""
     return tube_bounds(model, a_k, b, k_row, u_peak, omega).bounds

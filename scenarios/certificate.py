@@ -21,7 +21,15 @@ import numpy as np
 from scipy.spatial import ConvexHull
 
 from controller.models import CoMModel, Gains, closed_loop
-from controller.mrpi import state_rows, tube_bounds, vertices
+from controller.mrpi import (
+    orthogonal_bounds,
+    orthogonal_direction,
+    orthogonal_peak,
+    ratio,
+    state_rows,
+    tube_bounds,
+    vertices,
+)
 from controller.uncertainty import SourceBounds, u_peak
 
 # relative slack for floating-point rounding in the comparisons (the exact plant reaches its
@@ -67,12 +75,20 @@ class Certificate:
 def make_certificate(
     model: CoMModel, tau: float, gains: Gains, sources: SourceBounds, w_perp_peak: float
 ) -> Certificate:
-    """Compose u_peak (3.36) and every bound (4.9)-(4.14) for a run."""
+    """Compose u_peak (3.36) and every bound (4.9)-(4.14) for a run.
+
+    Each bound is that of the mRPI set of B u^ (ch. 4) plus that of the declared residual
+    orthogonal to B (``controller.mrpi.orthogonal_bounds``): the check accepts such a residual as
+    an assumption, so the conclusion must cover it.
+    """
     a, b = model.discretise(tau)
     k_row = gains.row(model.model)
+    a_k = closed_loop(a, b, k_row)
     peak = u_peak(model, gains, tau, sources)
-    tb = tube_bounds(model.model, closed_loop(a, b, k_row), b, k_row, peak, model.omega)
-    return Certificate(model, tau, gains, peak, dict(tb.bounds), w_perp_peak)
+    tb = tube_bounds(model.model, a_k, b, k_row, peak, model.omega)
+    wb = orthogonal_bounds(model.model, a_k, b, k_row, w_perp_peak, model.omega)
+    bounds = {k: v + wb[k] for k, v in tb.bounds.items()}
+    return Certificate(model, tau, gains, peak, bounds, w_perp_peak)
 
 
 @dataclass
@@ -114,7 +130,8 @@ def check_axis(cert: Certificate, x: np.ndarray, x_ref: np.ndarray, u: np.ndarra
     key = cert.input_key
     max_error[key], violations[key] = _worst(values, cert.bounds[key])
     if cert.model.n_states == 2 and cert.u_peak > 0.0:
-        max_error["Z"], violations["Z"] = _worst(z_gauge(a_k, b, cert.u_peak, err), 1.0)
+        gauge = z_gauge(a_k, b, cert.u_peak, err, cert.w_perp_peak)
+        max_error["Z"], violations["Z"] = _worst(gauge, 1.0)
     bad_u = ~(np.abs(u_hat) <= cert.u_peak * (1 + RTOL) + 1e-15)
     bad_w = ~(np.abs(w_perp).max(axis=1, initial=0.0) <= cert.w_perp_peak * (1 + RTOL) + 1e-15)
     bounds = {k: (1.0 if k == "Z" else cert.bounds[k]) for k in max_error}
@@ -129,13 +146,20 @@ def axis_variables(chk: AxisCheck, axis: str) -> dict[str, dict[str, float]]:
             for key, bound in chk.bounds.items()}
 
 
-def z_gauge(a_k: np.ndarray, b: np.ndarray, u_peak: float, err: np.ndarray) -> np.ndarray:
+def z_gauge(a_k: np.ndarray, b: np.ndarray, u_peak: float, err: np.ndarray,
+            w_peak: float = 0.0) -> np.ndarray:
     """Gauge of each error state (N, 2) in Z: max_i f_i.x~ / g_i over Z's facets (<= 1 inside).
 
     Z's vertices come from the analytic chains (4.45-4.52, 4.62-4.67); Z is symmetric about 0.
+    With a residual orthogonal to B (w_peak > 0, see orthogonal_bounds) the error lives in
+    Z + W, W = sum_i A_K^i d [-s_max, s_max]; each facet offset g_i grows by W's support
+    r_{f_i}(d) s_max, an outer approximation of Z + W (exact along Z's facet normals).
     """
     hull = ConvexHull(vertices(a_k, b, u_peak))
     f, g = hull.equations[:, :2], -hull.equations[:, 2]
+    if w_peak > 0.0:
+        d, s_max = orthogonal_direction(b), orthogonal_peak(b, w_peak)
+        g = g + s_max * np.array([ratio(a_k, d, row) for row in f])
     return (err @ f.T / g).max(axis=1)
 
 

@@ -28,7 +28,7 @@ from scenarios.recording import McapLog
 
 AXES = ("x", "y")
 # the exact plant leaves only rounding in the residual orthogonal to B
-LINEAR_W_PERP = 1e-9
+LINEAR_W_PERP = 1e-13  # m; rounding of mm-scale states is ~1e-17 (and the bounds carry it)
 
 
 @dataclass
@@ -224,13 +224,15 @@ def prepare(cfg: dict[str, Any], w_perp_peak: float = LINEAR_W_PERP,
     sources = dataclasses.replace(sources, extra_u_peak=zoh_m)
     gains = resolve_gains(cfg, model, sources)
     cert = make_certificate(model, cfg["tau"], gains, sources, w_perp_peak)
+    w_perp = w_perp_peak
     if cfg["plant"] == "mujoco":
         from scenarios.mujoco_plant import w_perp_bound
 
         w_perp = w_perp_bound(cert, inst_m) if w_perp_measured is None else w_perp_measured
-        cert = dataclasses.replace(cert, w_perp_peak=w_perp)
     if declared["w_perp"] >= 0.0:
-        cert = dataclasses.replace(cert, w_perp_peak=declared["w_perp"])
+        w_perp = declared["w_perp"]
+    if w_perp != w_perp_peak:  # the bounds cover the declared residual (make_certificate)
+        cert = make_certificate(model, cfg["tau"], gains, sources, w_perp)
     n_ticks = max(1, round(cfg["duration"] / cfg["tau"]))
     return RunContext(cfg, model, sources, cert, n_ticks, _inject(cfg, cert, n_ticks))
 

@@ -533,3 +533,60 @@ def test_near_nilpotent_around_direct_threshold(rho):
         ref, _ = exact_ratio(a_k, b, l)
         assert abs(mrpi.ratio(a_k, b, l) - ref) <= 1e-9 * ref
         mrpi.pattern(a_k, b, l)
+
+
+# ------------------------------------------------------------ residual orthogonal to B
+
+
+@pytest.mark.parametrize("name", ["pcc", "pdxp"])
+def test_orthogonal_bounds_against_brute_force(name):
+    """sum_i |L A_K^i d| s_max on random stable loops (200 per system): rel. error <= 1e-9
+    against the eigen-decomposition brute force with its rigorous tail; the direction d is
+    orthogonal to B and the largest component of s_max d equals w_peak."""
+    rng = np.random.default_rng(77)
+    for _ in range(200):
+        model, _, b, k, a_k = sample_loop(name, rng)
+        w_peak = rng.uniform(1e-4, 1e-2)
+        got = mrpi.orthogonal_bounds(name, a_k, b, k, w_peak, model.omega)
+        d = mrpi.orthogonal_direction(b)
+        s_max = mrpi.orthogonal_peak(b, w_peak)
+        assert abs(d @ b) <= 1e-12 * np.linalg.norm(b)
+        assert np.abs(s_max * d).max() == pytest.approx(w_peak, rel=1e-12)
+        rows = dict(ROWS[name](model.omega))
+        rows[{"pcc": "pc", "pdxp": "pc_des"}[name]] = list(k)
+        for key, l in rows.items():
+            ref, tail = brute_ratio(a_k, d, np.asarray(l, float))
+            assert got[key] == pytest.approx(ref * s_max, rel=1e-9, abs=tail * s_max + 1e-18)
+
+
+def test_orthogonal_residual_is_covered_by_the_bounds():
+    """Exact linear loop x~+ = A_K x~ + w, w orthogonal to B at its declared peak, signed for
+    the worst case of each row: the certificate reports no violation and the row reaches its
+    w-part bound (>= 0.999), while the mRPI bound of B u^ alone would be exceeded."""
+    from controller.uncertainty import SourceBounds
+    from scenarios.certificate import check_axis, make_certificate
+
+    model, tau, gains = CoMModel("pcc", 3.35), 0.01, Gains(2.0, 0.3)
+    w_peak = 2e-4
+    cert = make_certificate(model, tau, gains, SourceBounds(a_peak=1e-4), w_peak)
+    bare = make_certificate(model, tau, gains, SourceBounds(a_peak=1e-4), 0.0)
+    a, b = model.discretise(tau)
+    k = gains.row("pcc")
+    a_k = closed_loop(a, b, k)
+    d, s_max = mrpi.orthogonal_direction(b), mrpi.orthogonal_peak(b, w_peak)
+    n = 4000
+    for key, row in {"c": np.array([1.0, 0.0]), "xi": np.array([1.0, 1 / model.omega])}.items():
+        # worst case at the last tick: w_j = s_max d sign(L A_K^(n-1-j) d)
+        signs, x = [], d.copy()
+        for _ in range(n):
+            signs.append(np.sign(row @ x))
+            x = a_k @ x
+        err = np.zeros((n + 1, 2))
+        for j in range(n):
+            err[j + 1] = a_k @ err[j] + s_max * signs[n - 1 - j] * d
+        u = err[:-1] @ k
+        chk = check_axis(cert, err, np.zeros_like(err), u, np.zeros(n))
+        assert chk.assumption_violations == 0 and sum(chk.violations.values()) == 0
+        w_part = cert.bounds[key] - bare.bounds[key]
+        assert abs(err[-1] @ row) >= 0.999 * w_part
+        assert abs(err[-1] @ row) > bare.bounds[key]
