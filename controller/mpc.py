@@ -279,9 +279,10 @@ class MPCConfig:
         eps_abs: ProxQP absolute accuracy.
         eps_infeasible: ProxQP primal / dual infeasibility thresholds.
         max_iter: ProxQP iteration limit.
-        max_iter_in: ProxQP inner (semi-smooth Newton) iteration limit per outer iteration; it
-            bounds a solve's time (ProxQP's default 1500 let one ill-conditioned cold retry
-            after a stop take 555k inner iterations, 10 s).
+        max_iter_in: ProxQP inner (semi-smooth Newton) iteration limit per outer iteration.
+            ProxQP's default 1500 let one ill-conditioned cold retry after a stop take 555k
+            inner iterations (10 s); with 100 the worst case is 1e5 (~2 s), and the slowest
+            replan seen in the walks is 33 ms.
         warm_max_iter: iteration limit of the warm-started attempt; past it, one cold retry.
         solver_margin: every tightened bound is shrunk by this much more [m], so a solution
             accepted with a violation up to the same amount still meets the tightened set.

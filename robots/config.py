@@ -55,10 +55,10 @@ class RobotConfig:
 
 
 # Measured cCoP convergence rate on the compliant ground, 1/s (wbc.identify.identify_gamma: a 2 cm
-# command step under the WBC, fit residual 6.4 % of the step). G1 has none: its 35 kg barely
-# compresses the pads (fitted 1107 1/s, as lag-free as the stiff ground's fit), so Pd->XP on G1's
-# compliant ground is refused.
-GAMMA_TALOS = 127.2
+# command step under the WBC, fit residual 5.5 % of the step; the stiff ground fits at 3250 1/s).
+# G1 has none: its 35 kg barely compresses the pads (fitted 927 1/s), so Pd->XP on G1's compliant
+# ground is refused.
+GAMMA_TALOS = 116.1
 
 
 @dataclass(frozen=True)
@@ -69,9 +69,12 @@ class PadConfig:
     stiffness_z N/m per sole; the hinges get the moments of a uniform spring bed over the sole
     rectangle (k_z (2 h)^2 / 12 per axis); damping = stiffness / rate (rate 1/s, every axis);
     mass kg of each plate (taken off the foot link, so the total mass is unchanged);
-    pad_omega rad/s: each pad joint gets the armature k / pad_omega^2, so that the plate's own
-    oscillation is resolved by the 1 ms step (a 0.05 kg plate on these springs rings at ~1800
-    rad/s); armature is joint-space inertia only, the robot's momentum balance is unchanged.
+    pad_omega rad/s: each pad joint gets the armature k / pad_omega^2. That is a physical
+    inerter between sole and plate (278 kg on slide-z at 1e6 N/m and 60 rad/s), part of the
+    ground's dynamics: without it a 0.05 kg plate on these springs rings at ~4500 rad/s, which
+    the 1 ms step does not resolve, and the robot rocks on its pads. Armature acts between the
+    two bodies only, so the robot's momentum balance (hence the measured cCoP) is unchanged.
+    With it the realised cCoP answers a command step by ~30 % within the step, then lags.
     """
 
     stiffness_z: float

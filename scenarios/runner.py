@@ -28,6 +28,10 @@ from scenarios.recording import McapLog
 
 AXES = ("x", "y")
 # the exact plant leaves only rounding in the residual orthogonal to B
+# safety factor on the measured WBC budgets (the largest zoh realisation error and the largest
+# residual orthogonal to B over a calibration's runs, scenarios.calibrate): another trajectory of
+# the same kind was seen to exceed a calibration's maximum by up to 20 % (walk, 0.2 m/s)
+BUDGET_MARGIN = 1.5
 LINEAR_W_PERP = 1e-13  # m; rounding of mm-scale states is ~1e-17 (and the bounds carry it)
 
 
@@ -141,7 +145,7 @@ def _inject(cfg: dict[str, Any], cert: Certificate, n_ticks: int) -> dict[str, d
 
 def budget_key(cfg: dict[str, Any]) -> str:
     """Name of the calibration that measured this scenario's budget (scenarios.calibrate)."""
-    key = "walking" if cfg["walk"]["enabled"] else "standing"
+    key = walking_key(cfg) if cfg["walk"]["enabled"] else "standing"
     if cfg["ground"] == "compliant":
         key += "_compliant"
     if cfg["force_lag"] > 0.0:
@@ -165,44 +169,37 @@ def walking_key(cfg: dict[str, Any]) -> str:
 def wbc_budget(cfg: dict[str, Any]) -> tuple[float, float, float | None]:
     """The robot's measured WBC budgets [m] for this scenario: (zoh, instantaneous, w_perp).
 
-    zoh: the error of the realised input seen by the discrete dynamics over a period (added to
-    u_peak; measured by scenarios.calibrate, 0 until measured); instantaneous: the largest 1 ms
-    realisation error (bounds the within-period variation). Standing uses the standing figures,
-    walking the walking (single / double support) ones. w_perp: the measured residual
-    orthogonal to B where the contact is not rigid (compliant ground), else None (derived).
+    All come from the calibration ``budget_key(cfg)`` (scenarios.calibrate; a scenario without
+    one is refused): zoh, BUDGET_MARGIN times the largest error of the realised input seen by
+    the discrete dynamics over a period (added to u_peak); instantaneous, the largest 1 ms
+    realisation error of the WBC's own budget (wbc.budget); w_perp, BUDGET_MARGIN times the
+    largest residual orthogonal to B the calibration measured (None if it has none: then
+    derived from the instantaneous error).
     """
     import wbc
 
     measured = wbc.budget(cfg["robot"])
     zoh = measured.get("zoh_equivalent", {})
-    if cfg["force_lag"] > 0.0:
-        key = budget_key(cfg)
-        if key not in zoh:
-            raise scenario_config.ScenarioError(
-                f"force_lag: no measured WBC budget {key!r} for {cfg['robot']}; measure it with "
-                f"`python -m scenarios.calibrate --force-lag {cfg['force_lag']:g}`")
-        # the contact is rigid: the within-period variation is bounded from the instantaneous
-        # realisation error, as on the stiff ground (the calibration's w_perp is one sample)
-        inst = measured["single_support" if cfg["walk"]["enabled"] else "standing"]["max"]
-        return zoh[key]["max"], inst, None
     if cfg["walk"]["enabled"] and cfg["ground"] == "compliant":
-        # measured: walking on the pads, each lift-off leaves the leaving pad loaded and the
-        # realised cCoP jumps ~7 cm for ~10 ms (walking budget 56 mm, more than the sole's
-        # half-width), so no budget is declared and no certificate is claimed
+        # measured: walking on the pads, every touch-down and lift-off leaves the first-order lag
+        # (48-56 mm of realised input in one period), more than the sole's half-width, so no
+        # budget is declared and no certificate is claimed
         raise scenario_config.ScenarioError(
             "walk.enabled: no measured WBC budget for walking on the compliant ground (its "
-            "lift-offs depart from the first-order lag of eq. 3.4); valid: ground = \"stiff\"")
-    if cfg["walk"]["enabled"]:
-        inst = max(measured["single_support"]["max"], measured["double_support"]["max"])
-        return zoh.get(walking_key(cfg), {}).get("max", 0.0), inst, None
-    if cfg["ground"] == "compliant":
-        if "standing_compliant" not in zoh:
-            raise scenario_config.ScenarioError(
-                f"ground: no measured WBC budget 'standing_compliant' for {cfg['robot']} on the "
-                "compliant ground; valid: ground = \"stiff\" (scenarios.calibrate measures it)")
-        comp = zoh["standing_compliant"]
-        return comp["max"], measured["standing"]["max"], comp.get("w_perp_max")
-    return zoh.get("standing", {}).get("max", 0.0), measured["standing"]["max"], None
+            "touch-downs and lift-offs depart from the first-order lag of eq. 3.4); valid: "
+            "ground = \"stiff\"")
+    key = budget_key(cfg)
+    if key not in zoh:
+        hint = f" --force-lag {cfg['force_lag']:g}" if cfg["force_lag"] > 0.0 else ""
+        raise scenario_config.ScenarioError(
+            f"{'force_lag' if hint else 'ground'}: no measured WBC budget {key!r} for "
+            f"{cfg['robot']}; measure it with `python -m scenarios.calibrate{hint}`")
+    cal = zoh[key]
+    inst = (max(measured["single_support"]["max"], measured["double_support"]["max"])
+            if cfg["walk"]["enabled"] else measured["standing"]["max"])
+    w_perp = cal.get("w_perp_max")
+    return (BUDGET_MARGIN * cal["max"], inst,
+            None if w_perp is None else BUDGET_MARGIN * w_perp)
 
 
 def prepare(cfg: dict[str, Any], w_perp_peak: float = LINEAR_W_PERP,

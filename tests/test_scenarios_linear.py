@@ -154,7 +154,7 @@ def test_source_table_delay_cases_are_tight_on_the_linear_plant(label, tmp_path)
 def test_walking_budget_is_chosen_by_speed_and_refused_past_the_measured_range():
     """A walk uses the calibration measured at or above its speed; faster has no budget."""
     from scenarios.calibrate import CALIBRATIONS, WALKING_SPEEDS
-    from scenarios.runner import wbc_budget
+    from scenarios.runner import BUDGET_MARGIN, wbc_budget
 
     def cfg(speed):
         return config.resolve({"name": "w", "plant": "mujoco", "walk": {"enabled": True,
@@ -162,8 +162,9 @@ def test_walking_budget_is_chosen_by_speed_and_refused_past_the_measured_range()
 
     assert set(WALKING_SPEEDS) <= set(CALIBRATIONS)
     budgets = wbc.budget("talos")["zoh_equivalent"]
-    assert wbc_budget(cfg(0.1))[0] == budgets["walking"]["max"]
-    assert wbc_budget(cfg(-0.2))[0] == budgets["walking"]["max"]
-    assert wbc_budget(cfg(0.25))[0] == budgets["walking_fast"]["max"]
+    for speed, key in ((0.1, "walking"), (-0.2, "walking"), (0.25, "walking_fast")):
+        zoh, _, w_perp = wbc_budget(cfg(speed))
+        assert zoh == BUDGET_MARGIN * budgets[key]["max"]
+        assert w_perp == BUDGET_MARGIN * budgets[key]["w_perp_max"]
     with pytest.raises(config.ScenarioError, match=r"walk.speed: 0.35 .*<= 0.3"):
         wbc_budget(cfg(0.35))

@@ -311,7 +311,8 @@ def test_lag_fit_recovers_a_known_gamma():
     cmd = np.where(t > 0.01, 0.02, 0.0) + rng.normal(size=t.size) * 1e-3
     from wbc.identify import fit_lag, lag_response
     for gamma in (20.0, 127.0, 900.0):
-        fit = fit_lag(t, cmd, lag_response(cmd, 0.0, gamma, 1e-3), 0.02)
+        real = np.concatenate([[0.0], lag_response(cmd[1:], 0.0, gamma, 1e-3)])
+        fit = fit_lag(t, cmd, real, 0.02)
         assert fit.gamma == pytest.approx(gamma, rel=1e-6) and fit.rel_rms < 1e-6
 
 

@@ -31,7 +31,8 @@ class WholeBodyController:
 
     Usage: out = controller.step(WBCCommand(p_c_cmd=...)); robot.mj_data.ctrl[:] = out.tau.
     `failures` counts the ticks whose QP did not return PROXQP_SOLVED with a finite result;
-    `limited_solves` the ticks whose torques needed the torque-limit rows (wbc.qp);
+    `limited_solves` the ticks solved with the torque-limit rows (a limit bound, or the problem
+    without them had no solution; wbc.qp);
     those ticks use the fallback: the last solved torques (or, before any solve, a joint PD to
     the posture reference with robots.standing.pd_gains), and report status "fallback".
     """
@@ -115,12 +116,11 @@ class WholeBodyController:
         a_com = self._build(mode, cmd)
         t1 = time.perf_counter()
         ok, qp_status, iters = mode.solve_free()
-        if ok:
-            tau = self._torques(mode)
-            if self._excess > 0.0:  # a torque row is active: solve the whole problem
-                self.limited_solves += 1
-                ok, qp_status, iters = mode.solve()
-                tau = self._torques(mode) if ok else tau
+        tau = self._torques(mode) if ok else None
+        if not ok or self._excess > 0.0:  # a torque row is active, or no solution: whole QP
+            self.limited_solves += 1
+            ok, qp_status, iters = mode.solve()
+            tau = self._torques(mode) if ok else tau
         t2 = time.perf_counter()
         self.ticks += 1
         if ok:
@@ -171,7 +171,9 @@ class WholeBodyController:
         st, cfg, key = self.st, self.cfg, mode.stance
         R_ref = self.R_base_stand if cmd.base_rotation is None else cmd.base_rotation
         a_base = tasks.base_acc_ref(st, R_ref, cfg)
-        q_ref = self.robot.q_stand_pin if cmd.posture_ref is None else cmd.posture_ref
+        # a list, float32 or strided array would make numba compile a new kernel in the loop
+        q_ref = np.ascontiguousarray(
+            self.robot.q_stand_pin if cmd.posture_ref is None else cmd.posture_ref, float)
         swing_rows = self._swing_rows[key]
         for i in swing_rows:
             s = SIDES[i]

@@ -33,12 +33,18 @@ class LagFit:
 
 
 def lag_response(p_cmd: np.ndarray, p0: float, gamma: float, h: float) -> np.ndarray:
-    """p (n,) of p' = gamma (p_cmd - p) from p[0] = p0, p_cmd held over each step h s (exact)."""
+    """p (n,) of p' = gamma (p_cmd - p), p_cmd[k] held over step k of h s (exact), where p[k] is
+    the value at the END of step k (p0 before step 0): p[k] = a p[k-1] + (1 - a) p_cmd[k].
+
+    That is how the realised cCoP is logged (wbc.measure: from the contact forces of step k,
+    which the command of step k produced), and how the feedback reads it (the last step's value
+    at each feedback tick, scenarios.mujoco_plant).
+    """
     a = np.exp(-gamma * h)
     p = np.empty_like(p_cmd)
-    p[0] = p0
-    for k in range(len(p_cmd) - 1):
-        p[k + 1] = a * p[k] + (1.0 - a) * p_cmd[k]
+    prev = p0
+    for k in range(len(p_cmd)):
+        prev = p[k] = a * prev + (1.0 - a) * p_cmd[k]
     return p
 
 
@@ -47,11 +53,12 @@ def fit_lag(t: np.ndarray, p_cmd: np.ndarray, p_real: np.ndarray, amplitude: flo
     h = float(t[1] - t[0])
 
     def cost(log_gamma: float) -> float:
-        return float(np.sum((lag_response(p_cmd, p_real[0], np.exp(log_gamma), h) - p_real)**2))
+        fit = lag_response(p_cmd[1:], p_real[0], np.exp(log_gamma), h)
+        return float(np.sum((fit - p_real[1:])**2))
 
     res = minimize_scalar(cost, bounds=(0.0, np.log(GAMMA_MAX)), method="bounded")
     gamma = float(np.exp(res.x))
-    fit = lag_response(p_cmd, p_real[0], gamma, h)
+    fit = np.concatenate([p_real[:1], lag_response(p_cmd[1:], p_real[0], gamma, h)])
     rel = float(np.sqrt(np.mean((fit - p_real)**2)) / abs(amplitude))
     return LagFit(gamma, rel, t, p_cmd, p_real, fit)
 

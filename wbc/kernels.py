@@ -15,13 +15,23 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+
+def _jit(fn):
+    """numba.njit with the on-disk cache; without a writable cache location (a read-only
+    install), numba refuses cache=True at decoration, so compile per process instead."""
+    try:
+        return njit(cache=True)(fn)
+    except RuntimeError:
+        return njit(cache=False)(fn)
+
+
 # Indices into the scalar parameter vector `par` of fill_mode.
 P_MASS, P_W_BASE, P_W_POSTURE, P_KP_POSTURE, P_KD_POSTURE, P_W_SWING = range(6)
 P_K_ANGMOM, P_KD_CONTACT, P_H = 6, 7, 8
 N_PAR = 9
 
 
-@njit(cache=True)
+@_jit
 def _skew_times(r: np.ndarray, i: int, col: np.ndarray) -> float:
     """Row i of [r]x applied to col (3,): ([r]x col)_i = (r x col)_i."""
     if i == 0:
@@ -31,7 +41,7 @@ def _skew_times(r: np.ndarray, i: int, col: np.ndarray) -> float:
     return r[0] * col[1] - r[1] * col[0]
 
 
-@njit(cache=True)
+@_jit
 def _corner_jacobians(J_all, pos_all, corners_all, s0, s1, out):
     """out (12 ns, nv) <- linear Jacobians of the stance corners: J_lin - [r]x J_ang."""
     nv = J_all.shape[1]
@@ -49,7 +59,7 @@ def _corner_jacobians(J_all, pos_all, corners_all, s0, s1, out):
                     out[3 * k + i, q] = J_all[6 * s + i, q] - _skew_times(r, i, col)
 
 
-@njit(cache=True)
+@_jit
 def _centroidal_task(H, g, nv, corners_all, s0, s1, com, L, a_com, gravity, w_force, par):
     """H[nv:, nv:] += A^T W A, g[nv:] -= A^T W b for A = [sum f; sum (p - c) x f] / m."""
     mass = par[P_MASS]
@@ -81,7 +91,7 @@ def _centroidal_task(H, g, nv, corners_all, s0, s1, com, L, a_com, gravity, w_fo
         g[nv + p] -= acc
 
 
-@njit(cache=True)
+@_jit
 def _joint_tasks(H, g, nv, par, a_base, q, v, q_ref, swing_rows, a_swing, J_all, drift_all):
     """Trunk (g[3:6]), posture (g[6:nv]) and swing-sole tasks (H[:nv, :nv], g[:nv])."""
     for i in range(3):
@@ -107,7 +117,7 @@ def _joint_tasks(H, g, nv, par, a_base, q, v, q_ref, swing_rows, a_swing, J_all,
             g[p] -= ws * acc
 
 
-@njit(cache=True)
+@_jit
 def _constraints(A, b, C, l, u, nv, n_fric, M, nle, J_all, drift_all, vel_all, s0, s1, Jc,
                  damping, tau_max, v, bias, par):
     """Floating-base and stance-sole equalities, torque rows and their bounds (wbc.qp)."""
@@ -137,7 +147,7 @@ def _constraints(A, b, C, l, u, nv, n_fric, M, nle, J_all, drift_all, vel_all, s
         b[6 + k] = -kdc * vel_all[src] - drift_all[src]
 
 
-@njit(cache=True)
+@_jit
 def fill_mode(H, g, A, b, C, l, u, diag, n_fric, s0, s1, fz_caps, par, M, nle, J_all,
               drift_all, vel_all, pos_all, corners_all, com, L, q, v, q_ref, a_base, swing_rows,
               a_swing, a_com, gravity, w_force, damping, tau_max, Jc, bias):
@@ -162,7 +172,7 @@ def fill_mode(H, g, A, b, C, l, u, diag, n_fric, s0, s1, fz_caps, par, M, nle, J
             u[20 * s + 5 * c] = fz_caps[s]
 
 
-@njit(cache=True)
+@_jit
 def torques(C, x, bias, n_fric, act_rows, tau_max_act, out) -> float:
     """out (nu,) <- (C_tau x + bias)[act_rows] clipped to +-tau_max_act; returns the largest
     excess max(|tau| - tau_max, 0) N m before clipping."""

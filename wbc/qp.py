@@ -68,12 +68,14 @@ class ModeQP:
         self.u[20 * i:20 * (i + 1):5] = per_corner
 
     def solve(self) -> tuple[bool, str, int]:
-        """Init (first call) or update + warm-started solve of the whole problem; x <- solution.
+        """Init (first call) or update + solve of the whole problem; x <- solution.
 
         Returns (ok, ProxQP status name, iterations); ok requires PROXQP_SOLVED and finite x.
+        Not warm-started: this workspace is used on few ticks, so its previous result may be
+        seconds old; it starts from ProxQP's equality-constrained initial guess instead.
         """
         args = (self.H, self.g, self.A, self.b, self.C, self.l, self.u)
-        return self._solve("full", self.qp, args)
+        return self._solve("full", self.qp, args, warm=False)
 
     def solve_free(self) -> tuple[bool, str, int]:
         """solve() without the torque rows (the first n_fric rows of C are a contiguous view)."""
@@ -81,17 +83,17 @@ class ModeQP:
         return self._solve("free", self.qp_free, (self.H, self.g, self.A, self.b, self.C[:k],
                                           self.l[:k], self.u[:k]))
 
-    def _solve(self, name: str, qp, args) -> tuple[bool, str, int]:
+    def _solve(self, name: str, qp, args, warm: bool = True) -> tuple[bool, str, int]:
         if name in self._started:
             qp.update(*args, update_preconditioner=False)
         else:
             qp.init(*args)
         qp.solve()
-        if name not in self._started:
+        if warm and name not in self._started:
             # Warm start from the previous result only once there is one: set before the first
             # solve, every later solve is about twice as slow (and reportedly may crash).
             qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
-            self._started.add(name)
+        self._started.add(name)
         info = qp.results.info
         self.x[:] = qp.results.x
         ok = info.status == proxqp.QPSolverOutput.PROXQP_SOLVED and bool(np.isfinite(self.x).all())
