@@ -172,9 +172,10 @@ def wbc_budget(cfg: dict[str, Any]) -> tuple[float, float, float | None]:
     All come from the calibration ``budget_key(cfg)`` (scenarios.calibrate; a scenario without
     one is refused): zoh, BUDGET_MARGIN times the largest error of the realised input seen by
     the discrete dynamics over a period (added to u_peak); instantaneous, the largest 1 ms
-    realisation error of the WBC's own budget (wbc.budget); w_perp, BUDGET_MARGIN times the
-    largest residual orthogonal to B the calibration measured (None if it has none: then
-    derived from the instantaneous error).
+    realisation error of the WBC's own budget (wbc.budget), times BUDGET_MARGIN; w_perp,
+    BUDGET_MARGIN times the largest residual orthogonal to B the calibration measured (None if
+    it has none); prepare declares the larger of it and the one derived from the instantaneous
+    error at the scenario's tau.
     """
     import wbc
 
@@ -198,7 +199,7 @@ def wbc_budget(cfg: dict[str, Any]) -> tuple[float, float, float | None]:
     inst = (max(measured["single_support"]["max"], measured["double_support"]["max"])
             if cfg["walk"]["enabled"] else measured["standing"]["max"])
     w_perp = cal.get("w_perp_max")
-    return (BUDGET_MARGIN * cal["max"], inst,
+    return (BUDGET_MARGIN * cal["max"], BUDGET_MARGIN * inst,
             None if w_perp is None else BUDGET_MARGIN * w_perp)
 
 
@@ -225,7 +226,11 @@ def prepare(cfg: dict[str, Any], w_perp_peak: float = LINEAR_W_PERP,
     if cfg["plant"] == "mujoco":
         from scenarios.mujoco_plant import w_perp_bound
 
-        w_perp = w_perp_bound(cert, inst_m) if w_perp_measured is None else w_perp_measured
+        # the calibration measured the residual at its own tau (0.01 s); the bound derived from
+        # the instantaneous error grows with tau, so the larger of the two is declared
+        w_perp = w_perp_bound(cert, inst_m)
+        if w_perp_measured is not None:
+            w_perp = max(w_perp, w_perp_measured)
     if declared["w_perp"] >= 0.0:
         w_perp = declared["w_perp"]
     if w_perp != w_perp_peak:  # the bounds cover the declared residual (make_certificate)
