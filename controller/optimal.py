@@ -15,7 +15,7 @@ import numpy as np
 from scipy.optimize import minimize, minimize_scalar
 
 from controller.models import CoMModel, Gains, closed_loop
-from controller.mrpi import ratio
+from controller.mrpi import orthogonal_direction, orthogonal_peak, ratio
 from controller.regions import GainRegion, stable_region
 from controller.uncertainty import SourceBounds, u_peak
 
@@ -42,14 +42,21 @@ class OptimalGains:
     evaluations: int
 
 
-def pc_bound(model: CoMModel, gains: Gains, tau: float, sources: SourceBounds) -> float:
-    """The cCoP tracking-error bound (1 + r_K) u_peak(K) [m] of (4.10)/(4.14); inf if unstable."""
+def pc_bound(model: CoMModel, gains: Gains, tau: float, sources: SourceBounds,
+             w_peak: float = 0.0) -> float:
+    """The cCoP tracking-error bound (1 + r_K) u_peak(K) [m] of (4.10)/(4.14); inf if unstable.
+
+    w_peak [m] > 0 adds the part of a residual orthogonal to B (mrpi.orthogonal_bounds).
+    """
     a, b = model.discretise(tau)
     k_row = gains.row(model.model)
     a_k = closed_loop(a, b, k_row)
     if np.abs(np.linalg.eigvals(a_k)).max() >= 1.0:
         return float("inf")
-    return (1.0 + ratio(a_k, b, k_row)) * u_peak(model, gains, tau, sources)
+    bound = (1.0 + ratio(a_k, b, k_row)) * u_peak(model, gains, tau, sources)
+    if w_peak > 0.0 and len(b) == 2:
+        bound += ratio(a_k, orthogonal_direction(b), k_row) * orthogonal_peak(b, w_peak)
+    return bound
 
 
 def _gains_from_weights(region: GainRegion, w: np.ndarray) -> Gains:
@@ -72,16 +79,17 @@ def _grid_weights(n: int) -> np.ndarray:
 
 
 def optimal_gains(
-    model: CoMModel, tau: float, sources: SourceBounds, grid: int = 40
+    model: CoMModel, tau: float, sources: SourceBounds, grid: int = 40, w_peak: float = 0.0
 ) -> OptimalGains:
-    """Minimise the cCoP bound over the stable gains of ``model`` at period ``tau`` [s]."""
+    """Minimise the cCoP bound over the stable gains of ``model`` at period ``tau`` [s]
+    (with a declared residual orthogonal to B of w_peak [m], see pc_bound)."""
     region = stable_region(model, tau)
     count = 0
 
     def cost(gains: Gains) -> float:
         nonlocal count
         count += 1
-        return pc_bound(model, gains, tau, sources)
+        return pc_bound(model, gains, tau, sources, w_peak)
 
     if model.model == "px":
         lo, hi = region.vertices
@@ -104,7 +112,7 @@ def optimal_gains(
             best = _gains_from_weights(region, w0)
     return OptimalGains(
         gains=best,
-        pc_bound=pc_bound(model, best, tau, sources),
+        pc_bound=pc_bound(model, best, tau, sources, w_peak),
         u_peak=u_peak(model, best, tau, sources),
         region=region,
         evaluations=count,

@@ -63,6 +63,8 @@ CALIBRATIONS = {
          "actuation": {"peak": 0.004, "profile": "uniform"}},
     ],
 }
+# feedback period of every calibration run [s]
+CALIBRATION_TAU = 0.01
 # the fastest walk each walking calibration covers [m/s]
 WALKING_SPEEDS = {"walking": 0.2, "walking_fast": 0.3}
 
@@ -116,7 +118,7 @@ def calibrate(robot: str, calibrations: dict[str, dict | list[dict]]) -> dict:
 def _measure(robot: str, name: str, overrides: dict, tmp: Path) -> tuple[np.ndarray, float, float]:
     """One calibration run: (zoh errors (N, 2) m, w_perp max m, instantaneous cop error max m)."""
     raw = {"name": f"calibrate-{name}", "plant": "mujoco", "robot": robot,
-           "tau": 0.01, "seed": 0, "record": {"rerun": False}, **overrides}
+           "tau": CALIBRATION_TAU, "seed": 0, "record": {"rerun": False}, **overrides}
     summary = run(config.resolve(raw), tmp / name, quiet=True, budget=NO_BUDGET)
     if summary["fell"] or summary.get("error"):
         raise RuntimeError(f"calibration {name}: the robot fell or the run failed "

@@ -74,10 +74,13 @@ def source_bounds(cfg: dict[str, Any], model: CoMModel) -> SourceBounds:
         ndot_peak=cfg["model_error"]["rate_peak"], est_peak=est, delay=cfg["delay"]["seconds"])
 
 
-def resolve_gains(cfg: dict[str, Any], model: CoMModel, sources: SourceBounds) -> Gains:
+def resolve_gains(cfg: dict[str, Any], model: CoMModel, sources: SourceBounds,
+                  w_peak: float = 0.0) -> Gains:
+    """The scenario's fixed gains, or those minimising the cCoP bound (with the declared
+    residual orthogonal to B, w_peak [m], when it is known before the gains)."""
     if cfg["gains"]["mode"] == "fixed":
         return Gains(cfg["gains"]["k"], cfg["gains"]["lam"])
-    return optimal_gains(model, cfg["tau"], sources).gains
+    return optimal_gains(model, cfg["tau"], sources, w_peak=w_peak).gains
 
 
 def _worst_case(cfg: dict[str, Any], cert: Certificate, n_ticks: int):
@@ -220,17 +223,22 @@ def prepare(cfg: dict[str, Any], w_perp_peak: float = LINEAR_W_PERP,
     if declared["wbc_budget"] >= 0.0:
         zoh_m = declared["wbc_budget"]
     sources = dataclasses.replace(sources, extra_u_peak=zoh_m)
-    gains = resolve_gains(cfg, model, sources)
+    # the calibrations measure the residual at their own tau only; at another tau the bound
+    # derived from the instantaneous error (it grows with tau, and with the gains) is declared
+    # if larger
+    from scenarios.calibrate import CALIBRATION_TAU
+
+    measured_here = w_perp_measured is not None and abs(cfg["tau"] - CALIBRATION_TAU) < 1e-12
+    gains = resolve_gains(cfg, model, sources, w_perp_measured if measured_here else 0.0)
     cert = make_certificate(model, cfg["tau"], gains, sources, w_perp_peak)
     w_perp = w_perp_peak
     if cfg["plant"] == "mujoco":
         from scenarios.mujoco_plant import w_perp_bound
 
-        # the calibration measured the residual at its own tau (0.01 s); the bound derived from
-        # the instantaneous error grows with tau, so the larger of the two is declared
-        w_perp = w_perp_bound(cert, inst_m)
-        if w_perp_measured is not None:
-            w_perp = max(w_perp, w_perp_measured)
+        if measured_here:
+            w_perp = w_perp_measured
+        else:
+            w_perp = max(w_perp_bound(cert, inst_m), w_perp_measured or 0.0)
     if declared["w_perp"] >= 0.0:
         w_perp = declared["w_perp"]
     if w_perp != w_perp_peak:  # the bounds cover the declared residual (make_certificate)

@@ -4,7 +4,7 @@ reproduces the published sampling-period independence."""
 import numpy as np
 import pytest
 
-from controller.models import CoMModel
+from controller.models import CoMModel, closed_loop
 from controller.optimal import bound_versus_period, optimal_gains, pc_bound
 from controller.regions import sample_stable_gains
 from controller.uncertainty import SourceBounds
@@ -47,3 +47,22 @@ def test_actuation_bound_grows_with_period():
     assert np.all(np.diff(bounds) > 0)
     assert bounds[0] == pytest.approx(2 * 0.005, rel=5e-3)
     assert bounds[-1] / 0.005 == pytest.approx(2.954, abs=0.01)
+
+
+def test_optimal_gains_account_for_the_orthogonal_residual():
+    """With a declared residual orthogonal to B the search minimises the total cCoP bound: its
+    optimum is no worse (in that total) than the u-only optimum, and pc_bound adds exactly
+    mrpi.orthogonal_bounds' cCoP part."""
+    from controller import mrpi
+
+    model, tau = CoMModel("pcc", 3.35), 0.01
+    sources = SourceBounds(est_peak={"c": 0.004}, extra_u_peak=0.001)
+    w_peak = 3e-6
+    plain = optimal_gains(model, tau, sources)
+    with_w = optimal_gains(model, tau, sources, w_peak=w_peak)
+    assert with_w.pc_bound <= pc_bound(model, plain.gains, tau, sources, w_peak) * (1 + 1e-9)
+    a, b = model.discretise(tau)
+    row = plain.gains.row("pcc")
+    extra = mrpi.orthogonal_bounds("pcc", closed_loop(a, b, row), b, row, w_peak, 3.35)["pc"]
+    assert pc_bound(model, plain.gains, tau, sources, w_peak) == pytest.approx(
+        pc_bound(model, plain.gains, tau, sources) + extra, rel=1e-12)
