@@ -56,7 +56,7 @@ class WholeBodyController:
                       for k in (("left", "right"), ("left",), ("right",))}
         self.kp_fb, self.kd_fb = pd_gains(robot)
         self.failures, self.ticks = 0, 0
-        self.limited_solves = 0  # ticks that needed the torque rows (see wbc.qp)
+        self.limited_solves = 0  # ticks solved with the torque rows (see wbc.qp)
         self._tau_prev: np.ndarray | None = None
         self._stance_prev: tuple[str, ...] = SIDES
         self._hold: dict[str, SwingTarget] = {}
@@ -162,6 +162,12 @@ class WholeBodyController:
             mode.set_fz_max(side, self._fz_cap(side, cmd))
         return a_com
 
+    def _references(self, cmd: WBCCommand) -> tuple[np.ndarray, np.ndarray, float]:
+        """(trunk rotation (3, 3), posture (nq,), CoM height m) of cmd, or the standing ones."""
+        return (self.R_base_stand if cmd.base_rotation is None else cmd.base_rotation,
+                self.robot.q_stand_pin if cmd.posture_ref is None else cmd.posture_ref,
+                self.robot.com_height if cmd.com_height_ref is None else cmd.com_height_ref)
+
     def _fz_cap(self, side: str, cmd: WBCCommand) -> float:
         """Per-corner normal-force cap N of stance sole `side` (WBCCommand.fz_max / 4)."""
         fz = min(self.cfg.f_max, cmd.fz_max.get(side, np.inf) / 4.0)
@@ -169,16 +175,14 @@ class WholeBodyController:
 
     def _build_compiled(self, mode: ModeQP, cmd: WBCCommand) -> np.ndarray:
         st, cfg, key = self.st, self.cfg, mode.stance
-        R_ref = self.R_base_stand if cmd.base_rotation is None else cmd.base_rotation
+        R_ref, q_ref, z_ref = self._references(cmd)
         a_base = tasks.base_acc_ref(st, R_ref, cfg)
         # a list, float32 or strided array would make numba compile a new kernel in the loop
-        q_ref = np.ascontiguousarray(
-            self.robot.q_stand_pin if cmd.posture_ref is None else cmd.posture_ref, float)
+        q_ref = np.ascontiguousarray(q_ref, float)
         swing_rows = self._swing_rows[key]
         for i in swing_rows:
             s = SIDES[i]
             self._a_swing[i] = tasks.swing_acc_ref(st, s, cmd.swing.get(s, self._hold.get(s)), cfg)
-        z_ref = self.robot.com_height if cmd.com_height_ref is None else cmd.com_height_ref
         a_com = tasks.com_acc_ref(st, np.asarray(cmd.p_c_cmd, float), self.robot.omega, z_ref, cfg)
         caps = self._caps[key]
         for i, side in enumerate(key):
@@ -206,9 +210,8 @@ class WholeBodyController:
 
     def _joint_tasks(self, mode: ModeQP, cmd: WBCCommand) -> None:
         st, cfg, nv, H, g = self.st, self.cfg, self.nv, mode.H, mode.g
-        R_ref = self.R_base_stand if cmd.base_rotation is None else cmd.base_rotation
+        R_ref, q_ref, _ = self._references(cmd)
         g[3:6] -= cfg.w_base * tasks.base_acc_ref(st, R_ref, cfg)  # H diagonal: _diagonal
-        q_ref = self.robot.q_stand_pin if cmd.posture_ref is None else cmd.posture_ref
         g[6:nv] -= cfg.w_posture * tasks.posture_acc_ref(st, q_ref, cfg)
         for s in SIDES:
             if s in mode.stance:
@@ -219,7 +222,7 @@ class WholeBodyController:
 
     def _force_tasks(self, mode: ModeQP, cmd: WBCCommand) -> np.ndarray:
         st, cfg = self.st, self.cfg
-        z_ref = self.robot.com_height if cmd.com_height_ref is None else cmd.com_height_ref
+        z_ref = self._references(cmd)[2]
         a_com = tasks.com_acc_ref(st, np.asarray(cmd.p_c_cmd, float), self.robot.omega, z_ref, cfg)
         A = self._cen[mode.stance]
         tasks.centroidal_rows(st, mode.stance, A, self._cen_idx[mode.stance])
@@ -271,7 +274,7 @@ class WholeBodyController:
         if self._tau_prev is not None:
             return self._tau_prev.copy()
         st = self.st
-        q_ref = self.robot.q_stand_pin if cmd.posture_ref is None else cmd.posture_ref
+        q_ref = self._references(cmd)[1]
         tau = (self.kp_fb * (q_ref[7:] - st.q[7:])[self.act - 6]
                - self.kd_fb * st.v[self.act])
         return np.clip(tau, -self.tau_max, self.tau_max)
