@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 
+import robots
 from scenarios import config
 from scenarios.cli import main as cli
 from scenarios.commands import available
@@ -84,6 +85,19 @@ def test_slow_force_loop_is_certified_with_the_pdxp_model(tmp_path):
     assert summary["passed"] and not summary["fell"], summary
     assert set(summary["variables"]) >= {"xi_x", "pc_x", "pc_des_x"}
     assert cli(["check", str(out)]) == 0
+
+
+def test_compliant_ground_stands_certified_with_a_non_trivial_bound(tmp_path):
+    """Pd->XP on the sprung pads with the identified gamma: bound holds, and it is below the
+    sole's half-width (a loose bound would certify nothing); walking there is refused."""
+    out = tmp_path / "compliant"
+    summary = run(short("compliant-ground", 3.0), out, quiet=True)
+    assert summary["passed"] and not summary["fell"], summary
+    half_width = min(robots.load("talos").sole_rectangles["left"].half_size)  # 0.05 m
+    assert summary["variables"]["pc_x"]["bound"] < half_width
+    assert cli(["check", str(out)]) == 0
+    with pytest.raises(config.ScenarioError, match=r"walk\.enabled: no measured WBC budget"):
+        run(short("compliant-ground", 1.0, walk={"enabled": True}), tmp_path / "w", quiet=True)
 
 
 def test_a_run_that_dies_keeps_a_readable_log(tmp_path, monkeypatch):
