@@ -26,6 +26,8 @@ class JointMap:
 
     names: joint names in MuJoCo joint order; pin_q/pin_v, mj_q/mj_v: their q and v indices.
     act_pin_v, act_mj_v: for MuJoCo actuator i, the v index of its joint in each model.
+    mj_nq, mj_nv, pin_nq, pin_nv: sizes of each model (MuJoCo has more with MuJoCo-only joints,
+    e.g. the compliant ground's pads).
     """
 
     names: tuple[str, ...]
@@ -35,10 +37,10 @@ class JointMap:
     mj_v: np.ndarray
     act_pin_v: np.ndarray
     act_mj_v: np.ndarray
-    mj_nq: int = 0
-    mj_nv: int = 0
-    pin_nq: int = 0
-    pin_nv: int = 0
+    mj_nq: int
+    mj_nv: int
+    pin_nq: int
+    pin_nv: int
 
     @classmethod
     def build(cls, pm: pin.Model, mm: mujoco.MjModel) -> JointMap:

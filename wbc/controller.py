@@ -87,6 +87,7 @@ class WholeBodyController:
             self.st.mass, c.w_base, c.w_posture, c.kp_posture, c.kd_posture, c.w_swing,
             c.k_angmom, c.kd_contact, self.h]
         self._act_rows_i = np.ascontiguousarray(self._act_rows, dtype=np.int64)
+        self._cen_scratch, self._cen_b = np.zeros((6, 24)), np.zeros(6)
         self._w_force = np.array([self.cfg.w_com_xy, self.cfg.w_com_xy, self.cfg.w_com_z,
                                   *(3 * [self.cfg.w_angmom])])
         if self.cfg.compiled:
@@ -193,7 +194,7 @@ class WholeBodyController:
             s0, s1, caps, self._par, st.M, st.nle, st.J_all, st.drift_all, st.vel_all, st.pos_all,
             st.corners_all, st.com, st.L, st.q, st.v, q_ref, a_base, swing_rows, self._a_swing,
             a_com, self.gravity, self._w_force, self.damping_pin, self.tau_max_pin,
-            self._Jc[:mode.nf], self._bias)
+            self._Jc[:mode.nf], self._bias, self._cen_scratch, self._cen_b)
         return a_com
 
     def _diagonal(self, mode: ModeQP) -> np.ndarray:

@@ -12,7 +12,6 @@ soles are consecutive in the stacked sole buffers of WholeBodyState, from sole i
 
 from __future__ import annotations
 
-import numpy as np
 from numba import njit
 
 
@@ -32,50 +31,45 @@ N_PAR = 9
 
 
 @_jit
-def _skew_times(r: np.ndarray, i: int, col: np.ndarray) -> float:
-    """Row i of [r]x applied to col (3,): ([r]x col)_i = (r x col)_i."""
-    if i == 0:
-        return r[1] * col[2] - r[2] * col[1]
-    if i == 1:
-        return r[2] * col[0] - r[0] * col[2]
-    return r[0] * col[1] - r[1] * col[0]
-
-
-@_jit
 def _corner_jacobians(J_all, pos_all, corners_all, s0, s1, out):
     """out (12 ns, nv) <- linear Jacobians of the stance corners: J_lin - [r]x J_ang."""
     nv = J_all.shape[1]
-    r = np.empty(3)
-    col = np.empty(3)
     for s in range(s0, s1):
+        o = 6 * s
         for c in range(4):
-            k = 4 * (s - s0) + c
-            for j in range(3):
-                r[j] = corners_all[4 * s + c, j] - pos_all[s, j]
+            k = 3 * (4 * (s - s0) + c)
+            pt = corners_all[4 * s + c]
+            rx, ry, rz = pt[0] - pos_all[s, 0], pt[1] - pos_all[s, 1], pt[2] - pos_all[s, 2]
             for q in range(nv):
-                for j in range(3):
-                    col[j] = J_all[6 * s + 3 + j, q]
-                for i in range(3):
-                    out[3 * k + i, q] = J_all[6 * s + i, q] - _skew_times(r, i, col)
+                wx, wy, wz = J_all[o + 3, q], J_all[o + 4, q], J_all[o + 5, q]
+                out[k, q] = J_all[o, q] - (ry * wz - rz * wy)
+                out[k + 1, q] = J_all[o + 1, q] - (rz * wx - rx * wz)
+                out[k + 2, q] = J_all[o + 2, q] - (rx * wy - ry * wx)
 
 
 @_jit
-def _centroidal_task(H, g, nv, corners_all, s0, s1, com, L, a_com, gravity, w_force, par):
-    """H[nv:, nv:] += A^T W A, g[nv:] -= A^T W b for A = [sum f; sum (p - c) x f] / m."""
+def _centroidal_task(H, g, nv, corners_all, s0, s1, com, L, a_com, gravity, w_force, par, cen,
+                     cen_b):
+    """H[nv:, nv:] += A^T W A, g[nv:] -= A^T W b for A = [sum f; sum (p - c) x f] / m.
+
+    cen (6, >= 12 ns) and cen_b (6,) are scratch buffers for A and b.
+    """
     mass = par[P_MASS]
     ncorner = 4 * (s1 - s0)
     nf = 3 * ncorner
-    A = np.zeros((6, nf))
-    e = np.zeros(3)
+    A = cen[:, :nf]
+    A[:, :] = 0.0
     for k in range(ncorner):
-        r = (corners_all[4 * s0 + k] - com) / mass
+        pt = corners_all[4 * s0 + k]
+        rx, ry, rz = (pt[0] - com[0]) / mass, (pt[1] - com[1]) / mass, (pt[2] - com[2]) / mass
+        col = 3 * k
         for j in range(3):
-            A[j, 3 * k + j] = 1.0 / mass
-            e[:] = 0.0
-            e[j] = 1.0
-            for i in range(3):
-                A[3 + i, 3 * k + j] = _skew_times(r, i, e)
-    b = np.empty(6)
+            A[j, col + j] = 1.0 / mass
+        # rows 3..5: [r]x = [[0, -rz, ry], [rz, 0, -rx], [-ry, rx, 0]]
+        A[3, col + 1], A[3, col + 2] = -rz, ry
+        A[4, col], A[4, col + 2] = rz, -rx
+        A[5, col], A[5, col + 1] = -ry, rx
+    b = cen_b
     for i in range(3):
         b[i] = a_com[i] - gravity[i]
         b[3 + i] = -par[P_K_ANGMOM] * L[i] / mass
@@ -101,8 +95,7 @@ def _joint_tasks(H, g, nv, par, a_base, q, v, q_ref, swing_rows, a_swing, J_all,
         g[j] -= w * (kp * (q_ref[j + 1] - q[j + 1]) - kd * v[j])
     ws = par[P_W_SWING]
     for s in swing_rows:  # sole index of each swing side (a_swing row)
-        J = J_all[6 * s:6 * s + 6]
-        a = a_swing[s] - drift_all[6 * s:6 * s + 6]
+        J = J_all[6 * s:6 * s + 6]  # a view: no copy
         for p in range(nv):
             for qq in range(p, nv):
                 acc = 0.0
@@ -113,7 +106,7 @@ def _joint_tasks(H, g, nv, par, a_base, q, v, q_ref, swing_rows, a_swing, J_all,
                     H[qq, p] += ws * acc
             acc = 0.0
             for i in range(6):
-                acc += J[i, p] * a[i]
+                acc += J[i, p] * (a_swing[s, i] - drift_all[6 * s + i])
             g[p] -= ws * acc
 
 
@@ -150,11 +143,12 @@ def _constraints(A, b, C, l, u, nv, n_fric, M, nle, J_all, drift_all, vel_all, s
 @_jit
 def fill_mode(H, g, A, b, C, l, u, diag, n_fric, s0, s1, fz_caps, par, M, nle, J_all,
               drift_all, vel_all, pos_all, corners_all, com, L, q, v, q_ref, a_base, swing_rows,
-              a_swing, a_com, gravity, w_force, damping, tau_max, Jc, bias):
+              a_swing, a_com, gravity, w_force, damping, tau_max, Jc, bias, cen, cen_b):
     """Fill a mode's (H, g, A, b, C torque rows, l, u) at the current state (see module doc).
 
     fz_caps (ns,) N: per-corner normal-force cap of each stance sole; Jc (12 ns, nv) and bias
-    (nu,) are outputs too (corner Jacobians and the torque bias for `torques`).
+    (nu,) are outputs too (corner Jacobians and the torque bias for `torques`); cen (6, 24) and
+    cen_b (6,) are scratch (preallocated by the caller, so the tick allocates nothing here).
     """
     n = H.shape[0]
     nv = M.shape[0]
@@ -163,7 +157,8 @@ def fill_mode(H, g, A, b, C, l, u, diag, n_fric, s0, s1, fz_caps, par, M, nle, J
     for i in range(n):
         H[i, i] = diag[i]
     _joint_tasks(H, g, nv, par, a_base, q, v, q_ref, swing_rows, a_swing, J_all, drift_all)
-    _centroidal_task(H, g, nv, corners_all, s0, s1, com, L, a_com, gravity, w_force, par)
+    _centroidal_task(H, g, nv, corners_all, s0, s1, com, L, a_com, gravity, w_force, par, cen,
+                     cen_b)
     _corner_jacobians(J_all, pos_all, corners_all, s0, s1, Jc)
     _constraints(A, b, C, l, u, nv, n_fric, M, nle, J_all, drift_all, vel_all, s0, s1, Jc,
                  damping, tau_max, v, bias, par)

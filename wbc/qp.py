@@ -47,9 +47,10 @@ class ModeQP:
         self.C = np.zeros((self.n_in, self.n))
         self.l, self.u = np.zeros(self.n_in), np.zeros(self.n_in)
         self._friction(cfg)
-        self.qp = _workspace(self.n, self.n_eq, self.n_in, cfg)
-        self.qp_free = _workspace(self.n, self.n_eq, self.n_fric, cfg)
-        self._started: set[str] = set()  # workspaces that hold a previous result
+        # the whole problem is used on few ticks, so its previous result may be seconds old: it
+        # starts from ProxQP's equality-constrained initial guess instead of warm-starting
+        self.qp = _Workspace(self.n, self.n_eq, self.n_in, cfg, warm=False)
+        self.qp_free = _Workspace(self.n, self.n_eq, self.n_fric, cfg, warm=True)
         self.x = np.zeros(self.n)
 
     def _friction(self, cfg) -> None:
@@ -68,42 +69,45 @@ class ModeQP:
         self.u[20 * i:20 * (i + 1):5] = per_corner
 
     def solve(self) -> tuple[bool, str, int]:
-        """Init (first call) or update + solve of the whole problem; x <- solution.
-
-        Returns (ok, ProxQP status name, iterations); ok requires PROXQP_SOLVED and finite x.
-        Not warm-started: this workspace is used on few ticks, so its previous result may be
-        seconds old; it starts from ProxQP's equality-constrained initial guess instead.
-        """
-        args = (self.H, self.g, self.A, self.b, self.C, self.l, self.u)
-        return self._solve("full", self.qp, args, warm=False)
+        """Solve the whole problem; x <- solution. Returns (ok, ProxQP status name,
+        iterations); ok requires PROXQP_SOLVED and finite x."""
+        return self._result(self.qp.solve(self.H, self.g, self.A, self.b, self.C, self.l,
+                                          self.u))
 
     def solve_free(self) -> tuple[bool, str, int]:
         """solve() without the torque rows (the first n_fric rows of C are a contiguous view)."""
         k = self.n_fric
-        return self._solve("free", self.qp_free, (self.H, self.g, self.A, self.b, self.C[:k],
-                                          self.l[:k], self.u[:k]))
+        return self._result(self.qp_free.solve(self.H, self.g, self.A, self.b, self.C[:k],
+                                               self.l[:k], self.u[:k]))
 
-    def _solve(self, name: str, qp, args, warm: bool = True) -> tuple[bool, str, int]:
-        if name in self._started:
-            qp.update(*args, update_preconditioner=False)
-        else:
-            qp.init(*args)
-        qp.solve()
-        if warm and name not in self._started:
-            # Warm start from the previous result only once there is one: set before the first
-            # solve, every later solve is about twice as slow (and reportedly may crash).
-            qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
-        self._started.add(name)
-        info = qp.results.info
-        self.x[:] = qp.results.x
+    def _result(self, results) -> tuple[bool, str, int]:
+        info = results.info
+        self.x[:] = results.x
         ok = info.status == proxqp.QPSolverOutput.PROXQP_SOLVED and bool(np.isfinite(self.x).all())
         return ok, info.status.name, int(info.iter)
 
 
-def _workspace(n: int, n_eq: int, n_in: int, cfg) -> proxqp.dense.QP:
-    """A ProxQP dense workspace with the tolerances and iteration cap of WBCConfig cfg."""
-    qp = proxqp.dense.QP(n, n_eq, n_in)
-    st = qp.settings
-    st.eps_abs, st.eps_rel, st.max_iter = cfg.eps_abs, cfg.eps_rel, cfg.max_iter
-    st.verbose = False
-    return qp
+class _Workspace:
+    """One ProxQP dense workspace with WBCConfig cfg's tolerances: init on the first solve,
+    update afterwards; warm-started from its previous result if `warm`."""
+
+    def __init__(self, n: int, n_eq: int, n_in: int, cfg, warm: bool):
+        self.qp = proxqp.dense.QP(n, n_eq, n_in)
+        st = self.qp.settings
+        st.eps_abs, st.eps_rel, st.max_iter = cfg.eps_abs, cfg.eps_rel, cfg.max_iter
+        st.verbose = False
+        self.warm, self.started = warm, False
+
+    def solve(self, *args):
+        """ProxQP results of the problem (H, g, A, b, C, l, u)."""
+        if self.started:
+            self.qp.update(*args, update_preconditioner=False)
+        else:
+            self.qp.init(*args)
+        self.qp.solve()
+        if self.warm and not self.started:
+            # Warm start from the previous result only once there is one: set before the first
+            # solve, every later solve is about twice as slow (and reportedly may crash).
+            self.qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+        self.started = True
+        return self.qp.results
