@@ -427,12 +427,9 @@ def run_pdxp(cfg: MPCConfig, t_end: float, seed: int = 0, stop_at: float | None 
     return mpc, log
 
 
-PD_WALK = MPCConfig(v_cmd=(0.2, 0.0), t_start=0.5, t_single=0.8, t_double=0.1)
-
-
 @pytest.fixture(scope="module")
 def pd_walk():
-    return run_pdxp(PD_WALK, t_end=10.5, seed=4)
+    return run_pdxp(WALK, t_end=10.5, seed=4)
 
 
 def test_pdxp_walk_margins_are_small():
@@ -487,39 +484,39 @@ def test_pdxp_walk_footsteps_and_velocity(pd_walk):
     for m in landed:
         d = pos[m] - pos[m - 1]
         assert tm.foot_of(m) != tm.foot_of(m - 1)
-        assert PD_WALK.step_x[0] - 1e-9 <= d[0] <= PD_WALK.step_x[1] + 1e-9
+        assert WALK.step_x[0] - 1e-9 <= d[0] <= WALK.step_x[1] + 1e-9
         assert (d[1] > 0.0) == (tm.foot_of(m) == "left")
-        assert PD_WALK.step_width[0] - 1e-9 <= abs(d[1]) <= PD_WALK.step_width[1] + 1e-9
+        assert WALK.step_width[0] - 1e-9 <= abs(d[1]) <= WALK.step_width[1] + 1e-9
     xi = log["x"][:, :, 0]
-    walked = xi[-1, 0] - xi[t <= PD_WALK.t_start][-1, 0]
-    expected = PD_WALK.v_cmd[0] * (t[-1] - PD_WALK.t_start)
+    walked = xi[-1, 0] - xi[t <= WALK.t_start][-1, 0]
+    expected = WALK.v_cmd[0] * (t[-1] - WALK.t_start)
     assert abs(walked - expected) <= 0.2 * expected, (walked, expected)
     assert abs(xi[-1, 1]) < 0.15
 
 
 def test_pdxp_emergency_stop_brings_robot_to_rest():
     t_stop = 3.0
-    mpc, log = run_pdxp(PD_WALK, t_end=t_stop + PD_WALK.t_single + 2.5, seed=9, stop_at=t_stop)
+    mpc, log = run_pdxp(WALK, t_end=t_stop + WALK.t_single + 2.5, seed=9, stop_at=t_stop)
     assert mpc.n_infeasible == 0, mpc.last_failure
     assert log["inside"].min() >= -1e-12 and log["u_inside"].min() >= -1e-12
-    late = log["t"] >= t_stop + PD_WALK.t_single + 2.0
+    late = log["t"] >= t_stop + WALK.t_single + 2.0
     x_ref = log["x_ref"][late]
     assert np.abs(x_ref[:, :, 0] - x_ref[:, :, 1]).max() < 1e-3  # DCM at rest on the cCoP
     assert mpc.schedule.contact_at(log["t"][-1]).stance == ("left", "right")
 
 
 def test_instant_supports_connect_across_phases():
-    mpc = RobustWalkingMPC(PD_MODEL, PD_TAU, PD_GAINS, PD_WALK, PD_TIGHT, PD_TIGHT)
+    mpc = RobustWalkingMPC(PD_MODEL, PD_TAU, PD_GAINS, WALK, PD_TIGHT, PD_TIGHT)
     mpc.solve(0.0, np.zeros((2, 2)))
     sch = mpc.schedule
     sch.positions[1] = np.array([0.18, -0.1])
     sch.positions[2] = np.array([0.36, 0.1])
-    t_ds = PD_WALK.t_start + PD_WALK.t_single
-    for t in (t_ds, t_ds + PD_WALK.t_double, t_ds + 0.5 * PD_WALK.t_double):
+    t_ds = WALK.t_start + WALK.t_single
+    for t in (t_ds, t_ds + WALK.t_double, t_ds + 0.5 * WALK.t_double):
         left, right = sch.instant_support_box(t, left=True), sch.instant_support_box(t)
         for a, b in zip(left, right, strict=True):
             np.testing.assert_allclose(a, b, atol=1e-12)
     lo, hi = sch.instant_support_box(t_ds)  # start of the double support: the stance foot
     np.testing.assert_allclose(0.5 * (lo + hi), sch.positions[0])
-    lo, hi = sch.instant_support_box(t_ds + PD_WALK.t_double, left=True)  # end: the new foot
+    lo, hi = sch.instant_support_box(t_ds + WALK.t_double, left=True)  # end: the new foot
     np.testing.assert_allclose(0.5 * (lo + hi), sch.positions[1])
