@@ -12,6 +12,7 @@ import numpy as np
 
 from controller.feedback import SmithFeedback
 from controller.models import CoMModel, Gains
+from controller.mrpi import orthogonal_direction
 from controller.plant import LinearCoMPlant
 
 
@@ -23,6 +24,9 @@ class Injected:
     est: estimation error of each state component at the sensing instant;
     n_sensed: the model error at the sensing instant [m], which the Pd->XP p_c estimate misses
     (3.20); with no delay it must equal ``n`` (one instant), with a delay it is another sample.
+    w: a residual s d added to the true state at the end of each period, d the unit vector
+    orthogonal to B (``controller.mrpi.orthogonal_direction``) [m]; None: none. It stands for
+    the part of a realisation error that B u^ cannot express (scenarios.certificate).
     """
 
     a: np.ndarray
@@ -30,6 +34,7 @@ class Injected:
     ndot: np.ndarray
     est: np.ndarray
     n_sensed: np.ndarray
+    w: np.ndarray | None = None
 
     @classmethod
     def zeros(cls, n_ticks: int, n_states: int) -> Injected:
@@ -77,6 +82,7 @@ def simulate(
     plant = LinearCoMPlant(model, tau, delay, x0)
     feedback = SmithFeedback(model, gains, tau, delay)
     feedback.reset(float(u_ref[0]))
+    w_dir = orthogonal_direction(b_vec) if injected.w is not None else None
     x, x_ref = np.empty((n_ticks + 1, n)), np.empty((n_ticks + 1, n))
     x[0], x_ref[0] = x0, x0
     u_cmd, u_eff = np.empty(n_ticks), np.empty(n_ticks)
@@ -89,6 +95,8 @@ def simulate(
         if model.model == "pdxp":
             u_eff[i] -= injected.ndot[i] / float(model.gamma)
         x[i + 1] = plant.step(u_eff[i])
+        if injected.w is not None:
+            x[i + 1] = plant.add_residual(injected.w[i] * w_dir)
         x_ref[i + 1] = a_mat @ x_ref[i] + b_vec * u_ref[i]
     u_hat = u_eff - u_ref - (x[:-1] - x_ref[:-1]) @ k_row
 

@@ -53,7 +53,7 @@ def pc_bound(model: CoMModel, gains: Gains, tau: float, sources: SourceBounds,
     a_k = closed_loop(a, b, k_row)
     if np.abs(np.linalg.eigvals(a_k)).max() >= 1.0:
         return float("inf")
-    bound = (1.0 + ratio(a_k, b, k_row)) * u_peak(model, gains, tau, sources)
+    bound = (1.0 + ratio(a_k, b, k_row)) * u_peak(model, gains, tau, sources, w_peak)
     if w_peak > 0.0 and len(b) == 2:
         bound += ratio(a_k, orthogonal_direction(b), k_row) * orthogonal_peak(b, w_peak)
     return bound
@@ -113,7 +113,7 @@ def optimal_gains(
     return OptimalGains(
         gains=best,
         pc_bound=pc_bound(model, best, tau, sources, w_peak),
-        u_peak=u_peak(model, best, tau, sources),
+        u_peak=u_peak(model, best, tau, sources, w_peak),
         region=region,
         evaluations=count,
     )

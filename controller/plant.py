@@ -35,6 +35,7 @@ class LinearCoMPlant:
         self._a_from_sense, self._b_from_sense = model.discretise(rest)
         self.x = np.array(x0, dtype=float)
         self._sensed = deque([self.x.copy()] * (periods + 1), maxlen=periods + 1)
+        self._senses_at_period_end = rest == 0.0
         self.t = 0.0
 
     def sensed_state(self) -> np.ndarray:
@@ -47,4 +48,13 @@ class LinearCoMPlant:
         self._sensed.append(at_sense)
         self.x = self._a_from_sense @ at_sense + self._b_from_sense * u
         self.t += self.tau
+        return self.x
+
+    def add_residual(self, w: np.ndarray) -> np.ndarray:
+        """Add w (n,) to the true state at the end of the period just stepped (a disturbance
+        the ZOH model does not have); return the new true state. A sensor whose instant is that
+        period end (the delay a multiple of tau) sees it."""
+        self.x = self.x + w
+        if self._senses_at_period_end:
+            self._sensed[-1] = self._sensed[-1] + w
         return self.x

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from controller.models import CoMModel, Gains, ModelError
+from controller.mrpi import orthogonal_direction, orthogonal_peak
 
 
 @dataclass(frozen=True)
@@ -85,6 +86,31 @@ def delay_window(model: CoMModel, tau: float, delay: float) -> tuple[np.ndarray,
     return a_delta, pieces
 
 
+def residual_offsets(model: CoMModel, tau: float, delay: float) -> list[np.ndarray]:
+    """A(end_j) (n, n) for each period ending inside the delay window, latest first.
+
+    The loop's per-period residual w_j (the part of x+ - A x - B u a certificate accepts apart
+    from B u^) reaches the true state at the end of its period; a period ending a time end_j
+    before now, after the sensing instant, is missed by the Smith predictor, which therefore
+    misses sum_j A(end_j) w_j. The ends are those of ``delay_window``'s pieces (0, tau, ...).
+    """
+    ends = np.arange(len(delay_window(model, tau, delay)[1])) * tau
+    return [model.discretise(float(e))[0] for e in ends]
+
+
+def orthogonal_miss(model: CoMModel, tau: float, delay: float, w_peak: float) -> np.ndarray:
+    """Half-widths (n,) of the predictor's miss of a residual orthogonal to B: w_j = s_j d,
+    |s_j| <= orthogonal_peak(b, w_peak) (``controller.mrpi.orthogonal_bounds``), per component
+    sum_j |A(end_j) d| s_max. Zero without a delay (the sensed state already holds every w_j), for
+    a zero w_peak, and for the 1-state P->X (no direction orthogonal to B)."""
+    b = model.discretise(tau)[1]
+    if w_peak == 0.0 or b.size == 1:
+        return np.zeros(model.n_states)
+    d, s_max = orthogonal_direction(b), orthogonal_peak(b, w_peak)
+    return sum((np.abs(a_end @ d) * s_max for a_end in residual_offsets(model, tau, delay)),
+               np.zeros(model.n_states))
+
+
 def input_error_peak(model: CoMModel, sources: SourceBounds) -> float:
     """Peak of the direct input error d = a^ - n^ (- n'^/gamma for Pd->XP), eqs. (3.17), (3.19)."""
     d = sources.a_peak + sources.n_peak
@@ -93,13 +119,17 @@ def input_error_peak(model: CoMModel, sources: SourceBounds) -> float:
     return d
 
 
-def u_peak(model: CoMModel, gains: Gains, tau: float, sources: SourceBounds) -> float:
+def u_peak(model: CoMModel, gains: Gains, tau: float, sources: SourceBounds,
+           w_peak: float = 0.0) -> float:
     """The bound u^_peak of the disturbance u^ in (3.39), eqs. (3.63), (3.65), (3.67) [m].
 
     u^ = a^ - n^ [- n'^/gamma + k lam n^ for Pd->XP] - K (A_delta x^_{-delta}
-         + sum_j piece_j d_{-1-j}) + extra, with every source independent and bounded.
-    For Pd->XP with a delay the p_c estimation error -n^ is taken at the sensing instant and
-    goes through A_delta (the thesis writes it at the current instant, which is the delta = 0 case).
+         + sum_j piece_j d_{-1-j} - sum_j A(end_j) w_j) + extra, every source independent and
+    bounded. For Pd->XP with a delay the p_c estimation error -n^ is taken at the sensing instant
+    and goes through A_delta (the thesis writes it at the current instant, the delta = 0 case).
+    w_peak [m]: a declared per-period residual orthogonal to B (|w_j| <= w_peak per component);
+    with a delay the predictor misses the w_j of the window, and K turns that into an input error
+    (sum_j |K A(end_j) d| s_max, ``residual_offsets``). The thesis has no such residual.
     """
     k_row = gains.row(model.model)
     a_delta, pieces = delay_window(model, tau, sources.delay)
@@ -119,4 +149,16 @@ def u_peak(model: CoMModel, gains: Gains, tau: float, sources: SourceBounds) -> 
     # the predictor rolls the commanded inputs forward; the plant felt them plus every input
     # error, the WBC's realisation error (extra_u_peak) included
     delayed_inputs = sum(abs(float(k_row @ p)) for p in pieces) * (d_peak + sources.extra_u_peak)
-    return direct + est + delayed_inputs
+    return direct + est + delayed_inputs + _orthogonal_input_miss(model, k_row, tau,
+                                                                 sources.delay, w_peak)
+
+
+def _orthogonal_input_miss(model: CoMModel, k_row: np.ndarray, tau: float, delay: float,
+                           w_peak: float) -> float:
+    """sum_j |K A(end_j) d| s_max: the input error of the predictor's orthogonal miss."""
+    b = model.discretise(tau)[1]
+    if w_peak == 0.0 or b.size == 1:
+        return 0.0
+    d, s_max = orthogonal_direction(b), orthogonal_peak(b, w_peak)
+    return s_max * sum(abs(float(k_row @ a_end @ d))
+                       for a_end in residual_offsets(model, tau, delay))

@@ -84,7 +84,7 @@ def make_certificate(
     a, b = model.discretise(tau)
     k_row = gains.row(model.model)
     a_k = closed_loop(a, b, k_row)
-    peak = u_peak(model, gains, tau, sources)
+    peak = u_peak(model, gains, tau, sources, w_perp_peak)
     tb = tube_bounds(model.model, a_k, b, k_row, peak, model.omega)
     wb = orthogonal_bounds(model.model, a_k, b, k_row, w_perp_peak, model.omega)
     bounds = {k: v + wb[k] for k, v in tb.bounds.items()}

@@ -15,7 +15,12 @@ from scipy.spatial import ConvexHull, HalfspaceIntersection
 from controller.models import closed_loop
 from controller.mpc import MPCConfig, RobustWalkingMPC, Tightening, TighteningError, z_facets
 from controller.mrpi import vertices
-from controller.uncertainty import SourceBounds, delay_window, input_error_peak
+from controller.uncertainty import (
+    SourceBounds,
+    delay_window,
+    input_error_peak,
+    orthogonal_miss,
+)
 from scenarios.certificate import Certificate
 from wbc import SwingTarget, swing_trajectory
 
@@ -96,7 +101,9 @@ class StandingGait:
 def estimation_box(cert: Certificate, sources: SourceBounds) -> np.ndarray:
     """Half-widths (n,) of the Smith-predicted estimation error x^ = x - x' (3.45).
 
-    x^ = A_delta x^_{-delta} + sum_j piece_j d_{-1-j}, each source independent and bounded.
+    x^ = A_delta x^_{-delta} + sum_j piece_j d_{-1-j} - sum_j A(end_j) w_j, each source
+    independent and bounded (w_j: the declared residual orthogonal to B that the predictor misses,
+    ``controller.uncertainty.orthogonal_miss``).
     """
     a_delta, pieces = delay_window(cert.model, cert.tau, sources.delay)
     est = sources.est_vector(cert.model)
@@ -104,6 +111,7 @@ def estimation_box(cert: Certificate, sources: SourceBounds) -> np.ndarray:
         est = est + np.array([0.0, sources.n_peak])
     box = np.abs(a_delta) @ est
     d_peak = input_error_peak(cert.model, sources) + sources.extra_u_peak
+    box = box + orthogonal_miss(cert.model, cert.tau, sources.delay, cert.w_perp_peak)
     return box + sum((np.abs(p) * d_peak for p in pieces), np.zeros(cert.model.n_states))
 
 

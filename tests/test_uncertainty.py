@@ -5,10 +5,11 @@ import pytest
 
 from controller.linear_loop import Injected, simulate, worst_case_injection
 from controller.models import CoMModel, ModelError, closed_loop
-from controller.mrpi import ratio
+from controller.mrpi import orthogonal_direction, orthogonal_peak, ratio
 from controller.optimal import optimal_gains
+from controller.plant import LinearCoMPlant
 from controller.regions import sample_stable_gains, stable_region
-from controller.uncertainty import SourceBounds, delay_window, u_peak
+from controller.uncertainty import SourceBounds, delay_window, orthogonal_miss, u_peak
 
 RNG = np.random.default_rng(7)
 CASES = [(0.01, 0.0), (0.01, 0.004), (0.01, 0.01), (0.01, 0.027), (0.1, 0.05), (0.2, 0.0)]
@@ -142,3 +143,53 @@ def test_delay_over_bounds_the_ccop_by_twice_the_predictor_mismatch_and_not_the_
     blind = int(np.floor(delay / tau + 1e-9))  # periods whose sensed state predates the impulse
     np.testing.assert_allclose(u_err[1:blind + 1], 0.0, atol=1e-12)
     assert abs(u_err[blind + 1]) > 1e-3  # then the feedback reacts
+
+
+@pytest.mark.parametrize("name", ["pcc", "pdxp"])
+@pytest.mark.parametrize("delay", [0.0, 0.004, 0.01, 0.027])
+def test_predictor_miss_of_the_orthogonal_residual_is_in_u_peak_and_reached(name, delay):
+    """A residual w_j = s_j d orthogonal to B (|w_j| <= w_peak) reaching the true state inside
+    the delay window is invisible to the Smith predictor; K turns the miss into an input error.
+    u_peak(..., w_peak) minus u_peak(...) must bound it, and sign-aligned residuals reach it
+    (random +-s_max over 20000 ticks align the <= 3 samples of the window)."""
+    tau, w_peak = 0.01, 0.002
+    model = make_model(name)
+    gains = sample_stable_gains(stable_region(model, tau), RNG)
+    sources = SourceBounds(delay=delay)
+    extra = u_peak(model, gains, tau, sources, w_peak) - u_peak(model, gains, tau, sources)
+    b = model.discretise(tau)[1]
+    inj = Injected.zeros(20000, 2)
+    inj.w = orthogonal_peak(b, w_peak) * RNG.choice([-1.0, 1.0], size=20000)
+    u_hat = simulate(model, gains, tau, delay, inj).u_hat  # = K (x' - x): only w is injected
+    if delay == 0.0:
+        assert extra == 0.0
+        np.testing.assert_allclose(u_hat, 0.0, atol=1e-15)
+        return
+    assert extra > 0.0
+    assert np.abs(u_hat).max() <= extra * (1 + 1e-9)
+    assert np.abs(u_hat).max() >= extra * (1 - 1e-9)
+
+
+@pytest.mark.parametrize("name", ["pcc", "pdxp"])
+@pytest.mark.parametrize("delay", [0.004, 0.01, 0.027, 0.05])
+def test_orthogonal_miss_box_against_the_exact_delayed_plant(name, delay):
+    """orthogonal_miss per component against the exact plant: from rest with no input, the
+    prediction from the delayed sensor is A_delta x(t - delta); over trials of random-extreme
+    orthogonal residuals its miss stays inside the box and reaches each half-width (1e-9
+    relative; the window holds <= 5 samples, so 3000 trials align every sign)."""
+    tau, w_peak = 0.01, 0.003
+    model = make_model(name)
+    box = orthogonal_miss(model, tau, delay, w_peak)
+    a_delta = model.discretise(delay)[0]
+    b = model.discretise(tau)[1]
+    d, s_max = orthogonal_direction(b), orthogonal_peak(b, w_peak)
+    periods = len(delay_window(model, tau, delay)[1]) + 2
+    worst = np.zeros(2)
+    for _ in range(3000):
+        plant = LinearCoMPlant(model, tau, delay, np.zeros(2))
+        for s in s_max * RNG.choice([-1.0, 1.0], size=periods):
+            plant.step(0.0)
+            plant.add_residual(s * d)
+        worst = np.maximum(worst, np.abs(plant.x - a_delta @ plant.sensed_state()))
+    assert np.all(worst <= box * (1 + 1e-9) + 1e-15)
+    np.testing.assert_allclose(worst, box, rtol=1e-9)
