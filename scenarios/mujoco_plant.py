@@ -263,7 +263,8 @@ def _steps(sim: MujocoRun, stats: _Stats, wbc_log: WbcLog, n_steps: int, stop_at
            pose_every: int) -> None:
     ctx, robot = sim.ctx, sim.robot
     data, model = robot.mj_data, robot.mj_model
-    mpc_ticks = round(0.1 / sim.h)
+    # the gait's own MPC period (a standing gait never re-plans)
+    mpc_ticks = round(sim.gait.config.t_mpc / sim.h) if sim.gait.walking else 0
     p_cmd, n_now = np.zeros(2), np.zeros(2)
     for k in range(n_steps + 1):
         t = k * sim.h
