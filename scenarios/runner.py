@@ -185,13 +185,14 @@ def wbc_budget(cfg: dict[str, Any]) -> tuple[float, float, float | None]:
     measured = wbc.budget(cfg["robot"])
     zoh = measured.get("zoh_equivalent", {})
     if cfg["walk"]["enabled"] and cfg["ground"] == "compliant":
-        # measured: walking on the pads, every touch-down and lift-off leaves the first-order lag
-        # (48-56 mm of realised input in one period), more than the sole's half-width, so no
-        # budget is declared and no certificate is claimed
+        # measured: walking on the pads, every touch-down leaves the first-order lag by 48-56 mm
+        # of realised input in one period at the identified gamma, and by 27.6 mm or more at any
+        # gamma (scenarios.gamma_fit on a 0.2 m/s walk): more than the sole's half-width allows,
+        # so no budget is declared and no certificate is claimed
         raise scenario_config.ScenarioError(
             "walk.enabled: no measured WBC budget for walking on the compliant ground (its "
-            "touch-downs and lift-offs depart from the first-order lag of eq. 3.4); valid: "
-            "ground = \"stiff\"")
+            "touch-downs depart from the first-order lag of eq. 3.4 by >= 27 mm at any gamma); "
+            "valid: ground = \"stiff\"")
     key = budget_key(cfg)
     if key not in zoh:
         hint = f" --force-lag {cfg['force_lag']:g}" if cfg["force_lag"] > 0.0 else ""
