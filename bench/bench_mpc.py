@@ -13,6 +13,7 @@ import numpy as np
 
 from controller.models import CoMModel, Gains
 from controller.mpc import MPCConfig, RobustWalkingMPC, Tightening
+from controller.mpc_loop import mpc_closed_loop
 
 
 def run(t_walk: float = 12.0, tau: float = 0.01, u_peak: float = 0.004, seed: int = 0) -> dict:
@@ -22,23 +23,9 @@ def run(t_walk: float = 12.0, tau: float = 0.01, u_peak: float = 0.004, seed: in
     tight = Tightening.numeric(model, tau, gains, u_peak)
     cfg = MPCConfig(v_cmd=(0.2, 0.0), t_start=0.5)
     mpc = RobustWalkingMPC(model, tau, gains, cfg, tight, tight)
-    a, b = model.discretise(tau)
-    k_row = gains.row("pcc")
-    rng = np.random.default_rng(seed)
-    m = round(cfg.t_mpc / tau)
-    x = np.zeros((2, 2))
-    times = []
-    t_stop = t_walk - 3.0
-    for k in range(round(t_walk / tau)):
-        t = k * tau
-        if abs(t - t_stop) < 1e-9:
-            mpc.stop(t)
-        if k % m == 0:
-            plan = mpc.solve(t, x)
-            times.append(plan.solve_us)
-        x_ref, u_ref = plan.reference_at(t)
-        u = u_ref + (x - x_ref) @ k_row + rng.uniform(-u_peak, u_peak, 2)
-        x = x @ a.T + u[:, None] * b[None, :]
+    times = [tick.plan.solve_us
+             for tick in mpc_closed_loop(mpc, t_walk, u_peak, seed, stop_at=t_walk - 3.0)
+             if tick.plan is not None]
     ts = np.array(times[1:])  # the first cycle includes the QP set-up
     return {
         "cycles": len(ts),

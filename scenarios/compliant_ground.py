@@ -1,6 +1,6 @@
 """Scenario compliant-ground (parameters in compliant_ground.toml, beside this script).
 
-TALOS standing on compliant (sprung-pad) ground, Pd->XP with its identified gamma (127 1/s).
+TALOS standing on compliant (sprung-pad) ground, Pd->XP with its identified gamma (116 1/s).
 """
 
 from scenarios.script import main

@@ -21,6 +21,7 @@ from controller.mpc import (
     TighteningError,
     z_facets,
 )
+from controller.mpc_loop import mpc_closed_loop
 from controller.mpc_schedule import GaitTiming, standing_box
 
 OMEGA = 3.35
@@ -68,36 +69,15 @@ def run(
 ):
     """Closed loop x+ = A x + B (u_ref + K (x - x_ref) + u_hat), |u_hat| <= u_peak, both axes."""
     mpc = RobustWalkingMPC(MODEL, TAU, GAINS, cfg, TIGHT, TIGHT)
-    a, b = MODEL.discretise(TAU)
-    k_row = GAINS.row("pcc")
-    rng = np.random.default_rng(seed)
-    m = round(cfg.t_mpc / TAU)
-    x = np.zeros((2, 2)) if x0 is None else x0.copy()
-    log = {
-        "t": [],
-        "x": [],
-        "x_ref": [],
-        "u": [],
-        "lo": [],
-        "hi": [],
-        "plans": [],
-        "replan_err": [],
-    }
-    plan = None
-    for k in range(round(t_end / TAU) + 1):
-        t = k * TAU
-        if stop_at is not None and abs(t - stop_at) < 1e-9:
-            mpc.stop(t)
-        if k % m == 0:
-            plan = mpc.solve(t, x)
-            log["plans"].append(plan)
-            log["replan_err"].append(x - plan.x_ref0 if plan.feasible else None)
-        x_ref, u_ref = plan.reference_at(t)
-        u = u_ref + (x - x_ref) @ k_row + rng.uniform(-u_peak, u_peak, 2)
-        lo, hi = mpc.schedule.support_box(t)
-        for key, val in (("t", t), ("x", x), ("x_ref", x_ref), ("u", u), ("lo", lo), ("hi", hi)):
+    log = {key: [] for key in ("t", "x", "x_ref", "u", "lo", "hi", "plans", "replan_err")}
+    for tick in mpc_closed_loop(mpc, t_end, u_peak, seed, stop_at, x0):
+        if tick.plan is not None:
+            log["plans"].append(tick.plan)
+            log["replan_err"].append(tick.x - tick.plan.x_ref0 if tick.plan.feasible else None)
+        lo, hi = mpc.schedule.support_box(tick.t)
+        for key, val in (("t", tick.t), ("x", tick.x), ("x_ref", tick.x_ref), ("u", tick.u),
+                         ("lo", lo), ("hi", hi)):
             log[key].append(np.copy(val))
-        x = x @ a.T + u[:, None] * b[None, :]
     for key in ("t", "x", "x_ref", "u", "lo", "hi"):
         log[key] = np.array(log[key])
     return mpc, log
