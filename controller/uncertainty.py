@@ -103,12 +103,17 @@ def orthogonal_miss(model: CoMModel, tau: float, delay: float, w_peak: float) ->
     |s_j| <= orthogonal_peak(b, w_peak) (``controller.mrpi.orthogonal_bounds``), per component
     sum_j |A(end_j) d| s_max. Zero without a delay (the sensed state already holds every w_j), for
     a zero w_peak, and for the 1-state P->X (no direction orthogonal to B)."""
+    return sum((np.abs(v) for v in _miss_vectors(model, tau, delay, w_peak)),
+               np.zeros(model.n_states))
+
+
+def _miss_vectors(model: CoMModel, tau: float, delay: float, w_peak: float) -> list[np.ndarray]:
+    """A(end_j) d s_max (n,) per period of the delay window (none if there is nothing to miss)."""
     b = model.discretise(tau)[1]
     if w_peak == 0.0 or b.size == 1:
-        return np.zeros(model.n_states)
+        return []
     d, s_max = orthogonal_direction(b), orthogonal_peak(b, w_peak)
-    return sum((np.abs(a_end @ d) * s_max for a_end in residual_offsets(model, tau, delay)),
-               np.zeros(model.n_states))
+    return [a_end @ d * s_max for a_end in residual_offsets(model, tau, delay)]
 
 
 def input_error_peak(model: CoMModel, sources: SourceBounds) -> float:
@@ -149,16 +154,6 @@ def u_peak(model: CoMModel, gains: Gains, tau: float, sources: SourceBounds,
     # the predictor rolls the commanded inputs forward; the plant felt them plus every input
     # error, the WBC's realisation error (extra_u_peak) included
     delayed_inputs = sum(abs(float(k_row @ p)) for p in pieces) * (d_peak + sources.extra_u_peak)
-    return direct + est + delayed_inputs + _orthogonal_input_miss(model, k_row, tau,
-                                                                 sources.delay, w_peak)
-
-
-def _orthogonal_input_miss(model: CoMModel, k_row: np.ndarray, tau: float, delay: float,
-                           w_peak: float) -> float:
-    """sum_j |K A(end_j) d| s_max: the input error of the predictor's orthogonal miss."""
-    b = model.discretise(tau)[1]
-    if w_peak == 0.0 or b.size == 1:
-        return 0.0
-    d, s_max = orthogonal_direction(b), orthogonal_peak(b, w_peak)
-    return s_max * sum(abs(float(k_row @ a_end @ d))
-                       for a_end in residual_offsets(model, tau, delay))
+    # K acting on the predictor's miss of the orthogonal residual
+    missed = sum(abs(float(k_row @ v)) for v in _miss_vectors(model, tau, sources.delay, w_peak))
+    return direct + est + delayed_inputs + missed

@@ -109,9 +109,9 @@ def estimation_box(cert: Certificate, sources: SourceBounds) -> np.ndarray:
     est = sources.est_vector(cert.model)
     if cert.model.model == "pdxp":  # the sensed p_c misses the model error (3.20)
         est = est + np.array([0.0, sources.n_peak])
-    box = np.abs(a_delta) @ est
+    box = np.abs(a_delta) @ est + orthogonal_miss(cert.model, cert.tau, sources.delay,
+                                                  cert.w_perp_peak)
     d_peak = input_error_peak(cert.model, sources) + sources.extra_u_peak
-    box = box + orthogonal_miss(cert.model, cert.tau, sources.delay, cert.w_perp_peak)
     return box + sum((np.abs(p) * d_peak for p in pieces), np.zeros(cert.model.n_states))
 
 
