@@ -31,24 +31,31 @@ GAINS = Gains(k=2.5, lam=1.0 / OMEGA)
 MODEL = CoMModel("pcc", OMEGA)
 
 
-def brute_force(model: CoMModel, tau: float, gains: Gains, u_peak: float, n_terms: int = 5000):
-    """(Tightening, hull equations of Z) by direct summation."""
+def series_and_hull(model: CoMModel, tau: float, gains: Gains, u_peak: float,
+                    n_terms: int = 5000):
+    """(terms A_K^i B (n_terms, 2), hull of Z) by direct summation: Z as the hull of the
+    worst-case-sequence end points over 720 directions."""
     a, b = model.discretise(tau)
-    k_row = gains.row(model.model)
-    a_k = closed_loop(a, b, k_row)
+    a_k = closed_loop(a, b, gains.row(model.model))
     assert not jury_violations(a_k)
     terms = np.empty((n_terms, 2))
     v = b.copy()
     for i in range(n_terms):
         terms[i] = v
         v = a_k @ v
-    pc = (np.abs(terms @ k_row).sum() + 1.0) * u_peak
-    c = np.abs(terms[:, 0]).sum() * u_peak
-    xi = np.abs(terms @ np.array([1.0, 1.0 / model.omega])).sum() * u_peak
     ang = np.linspace(0.0, 2.0 * np.pi, 720, endpoint=False)
     d = np.stack([np.cos(ang), np.sin(ang)], axis=1)
     pts = np.sign(d @ terms.T) @ terms * u_peak
-    hull = ConvexHull(pts)
+    return terms, pts, ConvexHull(pts)
+
+
+def brute_force(model: CoMModel, tau: float, gains: Gains, u_peak: float, n_terms: int = 5000):
+    """(Tightening, hull equations of Z) by direct summation."""
+    terms, pts, hull = series_and_hull(model, tau, gains, u_peak, n_terms)
+    k_row = gains.row(model.model)
+    pc = (np.abs(terms @ k_row).sum() + 1.0) * u_peak
+    c = np.abs(terms[:, 0]).sum() * u_peak
+    xi = np.abs(terms @ np.array([1.0, 1.0 / model.omega])).sum() * u_peak
     return Tightening(pc=pc, c=c, xi=xi, z_vertices=pts[hull.vertices]), hull.equations
 
 
@@ -343,22 +350,10 @@ PD_GAINS = Gains(k=3.0, lam=-0.2)
 def brute_force_pdxp(model: CoMModel, tau: float, gains: Gains, u_peak: float, n_terms=5000):
     """(Tightening, hull equations of Z) of Pd->XP by direct summation: pc = [0 1] Z,
     xi = [1 0] Z, pc_des = K Z + V."""
-    a, b = model.discretise(tau)
-    k_row = gains.row("pdxp")
-    a_k = closed_loop(a, b, k_row)
-    assert not jury_violations(a_k)
-    terms = np.empty((n_terms, 2))
-    v = b.copy()
-    for i in range(n_terms):
-        terms[i] = v
-        v = a_k @ v
+    terms, pts, hull = series_and_hull(model, tau, gains, u_peak, n_terms)
     pc = np.abs(terms[:, 1]).sum() * u_peak
     xi = np.abs(terms[:, 0]).sum() * u_peak
-    pc_des = (np.abs(terms @ k_row).sum() + 1.0) * u_peak
-    ang = np.linspace(0.0, 2.0 * np.pi, 720, endpoint=False)
-    d = np.stack([np.cos(ang), np.sin(ang)], axis=1)
-    pts = np.sign(d @ terms.T) @ terms * u_peak
-    hull = ConvexHull(pts)
+    pc_des = (np.abs(terms @ gains.row("pdxp")).sum() + 1.0) * u_peak
     tight = Tightening(pc=pc, c=0.0, xi=xi, z_vertices=pts[hull.vertices], pc_des=pc_des)
     return tight, hull.equations
 
