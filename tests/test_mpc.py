@@ -125,22 +125,27 @@ def test_walk_initial_constraint_and_tube(walk):
     assert np.abs(err[:, :, 0]).max() <= TIGHT.c + 1e-12
 
 
-def test_walk_footsteps_alternate_and_respect_stepping_area(walk):
-    mpc, log = walk
+def assert_footsteps_in_stepping_area(mpc: RobustWalkingMPC, t_end: float) -> None:
+    """At least 10 steps landed by t_end, alternating feet, each inside the stepping area
+    relative to the previous foot (step_x forward, step_width to the foot's own side)."""
     tm = mpc.timing
-    t_end = log["t"][-1]
     landed = [m for m in range(1, 40) if tm.t_land(m) <= t_end]
     assert len(landed) >= 10
     pos = mpc.schedule.positions
+    w0, w1 = WALK.step_width
     for m in landed:
         d = pos[m] - pos[m - 1]
         assert tm.foot_of(m) != tm.foot_of(m - 1)
         assert WALK.step_x[0] - 1e-9 <= d[0] <= WALK.step_x[1] + 1e-9
-        w0, w1 = WALK.step_width
         if tm.foot_of(m) == "left":
             assert w0 - 1e-9 <= d[1] <= w1 + 1e-9
         else:
             assert -w1 - 1e-9 <= d[1] <= -w0 + 1e-9
+
+
+def test_walk_footsteps_alternate_and_respect_stepping_area(walk):
+    mpc, log = walk
+    assert_footsteps_in_stepping_area(mpc, log["t"][-1])
     # the plans report the footsteps they place, alternating
     feet = [f.foot for f in log["plans"][-1].footsteps]
     assert all(a != b for a, b in itertools.pairwise(feet))
@@ -451,17 +456,8 @@ def test_pdxp_walk_initial_constraint_and_tube(pd_walk):
 
 def test_pdxp_walk_footsteps_and_velocity(pd_walk):
     mpc, log = pd_walk
-    tm = mpc.timing
     t = log["t"]
-    landed = [m for m in range(1, 40) if tm.t_land(m) <= t[-1]]
-    assert len(landed) >= 10
-    pos = mpc.schedule.positions
-    for m in landed:
-        d = pos[m] - pos[m - 1]
-        assert tm.foot_of(m) != tm.foot_of(m - 1)
-        assert WALK.step_x[0] - 1e-9 <= d[0] <= WALK.step_x[1] + 1e-9
-        assert (d[1] > 0.0) == (tm.foot_of(m) == "left")
-        assert WALK.step_width[0] - 1e-9 <= abs(d[1]) <= WALK.step_width[1] + 1e-9
+    assert_footsteps_in_stepping_area(mpc, t[-1])
     xi = log["x"][:, :, 0]
     walked = xi[-1, 0] - xi[t <= WALK.t_start][-1, 0]
     expected = WALK.v_cmd[0] * (t[-1] - WALK.t_start)
