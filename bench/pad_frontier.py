@@ -24,10 +24,9 @@ from controller.models import CoMModel
 from controller.optimal import optimal_gains
 from controller.uncertainty import SourceBounds
 from robots.config import GROUNDS
-from scenarios import config
-from scenarios.calibrate import CALIBRATION_TAU, CALIBRATIONS, NO_BUDGET, w_perp_max, zoh_error
+from scenarios.calibrate import CALIBRATION_TAU, CALIBRATIONS, measure_run
 from scenarios.certificate import make_certificate
-from scenarios.runner import BUDGET_MARGIN, run
+from scenarios.runner import BUDGET_MARGIN
 from wbc.identify import identify_gamma
 
 DEFAULT_PADS = ("1e6,50,60", "3e6,50,150", "1e7,50,150")
@@ -47,18 +46,15 @@ def frontier_point(stiffness: float, rate: float, pad_omega: float) -> dict:
     _set_pads(stiffness, rate, pad_omega, None)
     fit = identify_gamma(robots.load("talos", "compliant"))
     _set_pads(stiffness, rate, pad_omega, fit.gamma)
-    zoh, w_perp = [], []
     with tempfile.TemporaryDirectory() as tmp:
-        for i, overrides in enumerate(CALIBRATIONS["walking"]):
-            out = Path(tmp) / f"walk{i}"
-            raw = {"name": "pad-frontier", "plant": "mujoco", "robot": "talos",
-                   "tau": CALIBRATION_TAU, "seed": 0, "record": {"rerun": False},
-                   "ground": "compliant", "model": "pdxp", **overrides}
-            summary = run(config.resolve(raw), out, quiet=True, budget=NO_BUDGET)
-            if summary["fell"]:
-                return {"gamma": fit.gamma, "rel_rms": fit.rel_rms, "fell": True}
-            zoh.append(float(zoh_error(out).max()))
-            w_perp.append(w_perp_max(out))
+        try:  # the walking calibration's walks, on these pads with Pd->XP at their gamma
+            walks = [measure_run("talos", f"pad-frontier-{i}",
+                                 {"ground": "compliant", "model": "pdxp", **overrides}, Path(tmp))
+                     for i, overrides in enumerate(CALIBRATIONS["walking"])]
+        except RuntimeError:  # a walk fell
+            return {"gamma": fit.gamma, "rel_rms": fit.rel_rms, "fell": True}
+    zoh = [float(w[0].max()) for w in walks]
+    w_perp = [w[1] for w in walks]
     model = CoMModel("pdxp", robots.load("talos").omega, fit.gamma)
     sources = SourceBounds(extra_u_peak=BUDGET_MARGIN * max(zoh))
     w_peak = BUDGET_MARGIN * max(w_perp)

@@ -1023,11 +1023,9 @@ class RobustWalkingMPC:
         # no previous plan: hold the measured state's DCM clipped into the current support
         if self.model.model == "pcc":
             lo, hi = self.schedule.support_box(t)
-        else:
-            lo, hi = self.schedule.instant_support_box(t)
-        if self.model.model == "pcc":
             cap = x_meas[:, 0] + x_meas[:, 1] / self.model.omega
         else:
+            lo, hi = self.schedule.instant_support_box(t)
             cap = x_meas[:, 0]
         u = np.clip(cap, lo, hi)
         u_ref = np.repeat(u[:, None], self.N, axis=1)

@@ -566,6 +566,16 @@ def orthogonal_peak(b: np.ndarray, w_peak: float) -> float:
     return float(w_peak) / float(np.abs(orthogonal_direction(b)).max())
 
 
+def orthogonal_ratio(a_k, b, row, w_peak: float) -> float:
+    """r_L(d) s_max = sum_i |L A_K^i d| s_max [m]: the largest part of L x~ a residual
+    w = s d orthogonal to B, |w_j| <= w_peak, can drive (see orthogonal_bounds); 0 for a 1-state
+    loop (no direction orthogonal to B) or w_peak = 0."""
+    b = np.ravel(np.asarray(b, dtype=float))
+    if b.size == 1 or w_peak == 0.0:
+        return 0.0
+    return ratio(a_k, orthogonal_direction(b), np.asarray(row, float)) * orthogonal_peak(b, w_peak)
+
+
 def orthogonal_bounds(model: str, a_k, b, k_row, w_peak: float,
                       omega: float | None = None) -> dict:
     """Bound per key (as ``tube_bounds``) of the error part driven by a residual orthogonal to B.
@@ -580,11 +590,7 @@ def orthogonal_bounds(model: str, a_k, b, k_row, w_peak: float,
     """
     rows = state_rows(model, omega)
     rows[_input_key(model)] = _as_row(k_row)
-    b = np.ravel(np.asarray(b, dtype=float))
-    if b.size == 1 or w_peak == 0.0:
-        return {k: 0.0 for k in rows}
-    d, s_max = orthogonal_direction(b), orthogonal_peak(b, w_peak)
-    return {k: ratio(a_k, d, np.array(r)) * s_max for k, r in rows.items()}
+    return {k: orthogonal_ratio(a_k, b, r, w_peak) for k, r in rows.items()}
 
 
 def variable_bounds(model: str, a_k, b, k_row, u_peak: float, omega: float | None = None) -> dict:

@@ -15,7 +15,7 @@ import numpy as np
 from scipy.optimize import minimize, minimize_scalar
 
 from controller.models import CoMModel, Gains, closed_loop
-from controller.mrpi import orthogonal_direction, orthogonal_peak, ratio
+from controller.mrpi import orthogonal_ratio, ratio
 from controller.regions import GainRegion, stable_region
 from controller.uncertainty import SourceBounds, u_peak
 
@@ -53,10 +53,8 @@ def pc_bound(model: CoMModel, gains: Gains, tau: float, sources: SourceBounds,
     a_k = closed_loop(a, b, k_row)
     if np.abs(np.linalg.eigvals(a_k)).max() >= 1.0:
         return float("inf")
-    bound = (1.0 + ratio(a_k, b, k_row)) * u_peak(model, gains, tau, sources, w_peak)
-    if w_peak > 0.0 and len(b) == 2:
-        bound += ratio(a_k, orthogonal_direction(b), k_row) * orthogonal_peak(b, w_peak)
-    return bound
+    return ((1.0 + ratio(a_k, b, k_row)) * u_peak(model, gains, tau, sources, w_peak)
+            + orthogonal_ratio(a_k, b, k_row, w_peak))
 
 
 def _gains_from_weights(region: GainRegion, w: np.ndarray) -> Gains:

@@ -104,7 +104,7 @@ def calibrate(robot: str, calibrations: dict[str, dict | list[dict]]) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         for name, runs in calibrations.items():
             runs = runs if isinstance(runs, list) else [runs]
-            measured = [_measure(robot, f"{name}-{i}", o, Path(tmp)) for i, o in enumerate(runs)]
+            measured = [measure_run(robot, f"{name}-{i}", o, Path(tmp)) for i, o in enumerate(runs)]
             e = np.concatenate([m[0] for m in measured])
             out[name] = {"max": float(e.max()), "p99": float(np.percentile(e, 99)),
                          "w_perp_max": max(m[1] for m in measured),
@@ -115,7 +115,8 @@ def calibrate(robot: str, calibrations: dict[str, dict | list[dict]]) -> dict:
     return out
 
 
-def _measure(robot: str, name: str, overrides: dict, tmp: Path) -> tuple[np.ndarray, float, float]:
+def measure_run(robot: str, name: str, overrides: dict, tmp: Path
+                ) -> tuple[np.ndarray, float, float]:
     """One calibration run: (zoh errors (N, 2) m, w_perp max m, instantaneous cop error max m)."""
     raw = {"name": f"calibrate-{name}", "plant": "mujoco", "robot": robot,
            "tau": CALIBRATION_TAU, "seed": 0, "record": {"rerun": False}, **overrides}

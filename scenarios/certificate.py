@@ -23,9 +23,7 @@ from scipy.spatial import ConvexHull
 from controller.models import CoMModel, Gains, closed_loop
 from controller.mrpi import (
     orthogonal_bounds,
-    orthogonal_direction,
-    orthogonal_peak,
-    ratio,
+    orthogonal_ratio,
     state_rows,
     tube_bounds,
     vertices,
@@ -158,8 +156,7 @@ def z_gauge(a_k: np.ndarray, b: np.ndarray, u_peak: float, err: np.ndarray,
     hull = ConvexHull(vertices(a_k, b, u_peak))
     f, g = hull.equations[:, :2], -hull.equations[:, 2]
     if w_peak > 0.0:
-        d, s_max = orthogonal_direction(b), orthogonal_peak(b, w_peak)
-        g = g + s_max * np.array([ratio(a_k, d, row) for row in f])
+        g = g + np.array([orthogonal_ratio(a_k, b, row, w_peak) for row in f])
     return (err @ f.T / g).max(axis=1)
 
 

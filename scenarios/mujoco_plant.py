@@ -166,7 +166,7 @@ class _Stats:
     def __init__(self, n_steps: int):
         self.per_step = np.zeros((5, n_steps + 1))
         self.steps = 0  # filled columns
-        self.mpc_us: list[float] = []  # one per 0.1 s re-plan
+        self.mpc_us: list[float] = []  # one per MPC re-plan
         self.fell = False
         self.wall = time.perf_counter()
         self.sim_time = 0.0
