@@ -1,0 +1,163 @@
+"""Golden runs: fixed-seed scenarios and the thesis figures, recorded through the public CLI only.
+
+What is kept of each run: every ``/feedback`` message, ``summary.json`` without its ``timing``
+(wall-clock figures), and the text ``boundwalk check`` prints. Of ``boundwalk figures``: every
+figure's data file. The recording reads the MCAP with the ``mcap`` library directly, so this file
+does not depend on the package layout it guards.
+
+    python tests/golden/golden.py record   # rewrite tests/golden/data (a deliberate change)
+    python tests/golden/golden.py compare  # exit 1 and name the first difference
+"""
+
+from __future__ import annotations
+
+import gzip
+import json
+import re
+import subprocess
+import sys
+import tempfile
+import tomllib
+from pathlib import Path
+
+from mcap.reader import make_reader
+
+HERE = Path(__file__).parent
+DATA = HERE / "data"
+CATALOG = HERE / "catalog"
+BOUNDWALK = [sys.executable, "-m", "scenarios.cli"]
+# name -> (scenario file of today's catalogue, copied as it was, and the simulated time [s])
+# The MuJoCo loop is not bit-reproducible from one process to the next (measured: two runs of the
+# same 5 s walk differ by 1.7e-11 to 5.5e-8 m, with one thread and a fixed hash seed alike; a 3 s
+# stand by 0 or 2.1e-9 m), so MuJoCo runs compare within TOLERANCE; the linear plant and the
+# figures are bit-identical.
+TOLERANCE = {"stand-3s": 1e-6, "walk-5s": 1e-6, "walk-all-disturbances-5s": 1e-6}
+RUNS = {
+    "lip-worst-case": ("lip_worst_case.toml", None),
+    "stand-3s": ("stand.toml", 3.0),
+    "walk-5s": ("walk.toml", 5.0),
+    "walk-all-disturbances-5s": ("walk_all_disturbances.toml", 5.0),
+}
+FIGURE_GRID = "30"  # map points per axis: small enough for CI, large enough to cover every branch
+
+
+def _toml_line(key: str, value) -> str:
+    return f"{key} = {json.dumps(value)}"
+
+
+def scenario_file(name: str, tmp: Path) -> Path:
+    """The catalogue file of ``name`` with its duration shortened and no Rerun recording."""
+    source, duration = RUNS[name]
+    text = (CATALOG / source).read_text()
+    raw = tomllib.loads(text)
+    if duration is not None:
+        assert "duration" in raw
+        text = "\n".join(_toml_line("duration", duration) if line.startswith("duration")
+                         else line for line in text.splitlines())
+    text += "\n[record]\nrerun = false\n" if "record" not in raw else ""
+    path = tmp / f"{name}.toml"
+    path.write_text(text + "\n")
+    return path
+
+
+def feedback_messages(mcap_path: Path) -> list[dict]:
+    with open(mcap_path, "rb") as f:
+        return [json.loads(m.data) for _, ch, m in make_reader(f).iter_messages()
+                if ch.topic == "/feedback"]
+
+
+def record_run(name: str, tmp: Path) -> dict:
+    out = tmp / name
+    path = scenario_file(name, tmp)
+    subprocess.run([*BOUNDWALK, "run", str(path), "--out", str(out), "--quiet"],
+                   check=False, capture_output=True, text=True)
+    summary = json.loads((out / "summary.json").read_text())
+    summary.pop("timing", None)
+    check = subprocess.run([*BOUNDWALK, "check", str(out)], capture_output=True, text=True)
+    return {"feedback": feedback_messages(out / "data.mcap"), "summary": summary,
+            "check": {"stdout": check.stdout, "code": check.returncode}}
+
+
+def record_figures(tmp: Path) -> dict:
+    out = tmp / "figures"
+    subprocess.run([*BOUNDWALK, "figures", "--out", str(out), "--grid", FIGURE_GRID, "--quiet"],
+                   check=True, capture_output=True)
+    return {p.name: json.loads(p.read_text()) for p in sorted(out.glob("*.json"))}
+
+
+def record_all(names=None, figures: bool = True) -> dict:
+    with tempfile.TemporaryDirectory() as tmp:
+        got = {name: record_run(name, Path(tmp)) for name in (names or RUNS)}
+        if figures:
+            got["figures"] = record_figures(Path(tmp))
+    return got
+
+
+def load(name: str):
+    with gzip.open(DATA / f"{name}.json.gz", "rt") as f:
+        return json.load(f)
+
+
+def save(name: str, value) -> None:
+    DATA.mkdir(exist_ok=True)
+    with gzip.GzipFile(DATA / f"{name}.json.gz", "wb", mtime=0) as f:
+        f.write(json.dumps(value, sort_keys=True).encode())
+
+
+def _close(a: float, b: float, tol: float) -> bool:
+    return a == b or abs(a - b) <= tol * max(1.0, abs(a), abs(b))
+
+
+def _numbers(text: str) -> list[str]:
+    return re.findall(r"[-+]?\d*\.?\d+(?:e[-+]?\d+)?|[^\s\d]+", text)
+
+
+def first_difference(a, b, path: str = "", tol: float = 0.0) -> str | None:
+    """Where two JSON values first differ, or None. Numbers compare within ``tol`` (relative
+    above 1, absolute below; 0: bit for bit); a printed table compares number by number."""
+    if tol and path.endswith("stdout") and isinstance(a, str) and isinstance(b, str):
+        a, b = _numbers(a), _numbers(b)
+        if len(a) == len(b):
+            a = [float(x) if x[-1].isdigit() else x for x in a]
+            b = [float(x) if x[-1].isdigit() else x for x in b]
+    if tol and isinstance(a, int | float) and isinstance(b, int | float):
+        ok = _close(float(a), float(b), 1e-4 if "stdout" in path else tol)
+        return None if ok else f"{path}: {a!r} != {b!r} (tolerance {tol:g})"
+    if type(a) is not type(b):
+        return f"{path}: {type(a).__name__} {a!r:.80} != {type(b).__name__} {b!r:.80}"
+    if isinstance(a, dict):
+        if set(a) != set(b):
+            return f"{path}: keys differ: {sorted(set(a) ^ set(b))}"
+        for k in a:
+            found = first_difference(a[k], b[k], f"{path}.{k}", tol)
+            if found:
+                return found
+        return None
+    if isinstance(a, list):
+        if len(a) != len(b):
+            return f"{path}: length {len(a)} != {len(b)}"
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
+            found = first_difference(x, y, f"{path}[{i}]", tol)
+            if found:
+                return found
+        return None
+    return None if a == b else f"{path}: {a!r:.80} != {b!r:.80}"
+
+
+def main(argv: list[str]) -> int:
+    got = record_all()
+    if argv[:1] == ["record"]:
+        for name, value in got.items():
+            save(name, value)
+        return 0
+    for name, value in got.items():
+        found = first_difference(load(name), value, name, TOLERANCE.get(name, 0.0))
+        if found:
+            print(found)
+            return 1
+    print("golden: identical")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main(sys.argv[1:]))
