@@ -12,8 +12,8 @@ import json
 import numpy as np
 
 from controller.models import CoMModel, Gains
-from controller.mpc import MPCConfig, RobustWalkingMPC, Tightening
-from controller.mpc_loop import mpc_closed_loop
+from controller.walking.loop import mpc_closed_loop
+from controller.walking.mpc import MPCConfig, RobustWalkingMPC, Tightening
 
 
 def run(t_walk: float = 12.0, tau: float = 0.01, u_peak: float = 0.004, seed: int = 0) -> dict:

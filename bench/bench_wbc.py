@@ -14,7 +14,7 @@ import os
 import numpy as np
 
 import robots
-from wbc import experiments as ex
+from tools import wbc_experiments as ex
 
 
 def _row(name: str, log: ex.RunLog, skip: int) -> str:

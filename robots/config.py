@@ -54,7 +54,7 @@ class RobotConfig:
     armature_from_srdf: bool = False
 
 
-# Measured cCoP convergence rate on the compliant ground, 1/s (wbc.identify.identify_gamma: a 2 cm
+# Measured cCoP convergence rate on the compliant ground, 1/s (tools.identify_gamma: a 2 cm
 # command step under the WBC, fit residual 5.5 % of the step; the stiff ground fits at 3250 1/s).
 # G1 has none: its 35 kg barely compresses the pads (fitted 927 1/s), so Pd->XP on G1's compliant
 # ground is refused.
@@ -91,7 +91,7 @@ class GroundConfig:
     solimp: MuJoCo impedance (dmin, dmax, width m, midpoint, power).
     solref_friction: solref of the tangential (friction) directions (None: same as solref).
     gamma: CoP convergence rate of thesis eq. 3.4, p' = gamma (p_des - p), 1/s; measured by
-        `wbc.identify.identify_gamma` (None: treated as rigid).
+        `tools.identify_gamma` (None: treated as rigid).
     """
 
     name: str
@@ -179,7 +179,7 @@ ALIASES: dict[str, str] = {"talos_reduced": "talos", "g1_29dof": "g1"}
 # 16.5 mm, pc bound 57 mm). On the pads the realised cCoP is a first-order lag of the command
 # (fit residual 6 %, no wrong-way jump), as eq. 3.4 models it. Softer pads (3e5 N/m) bring a
 # wrong-way jump back: the rotational stiffness must stay well above m g h.
-# gamma (1/s, eq. 3.4) per robot: measured by wbc.identify.identify_gamma (tests re-measure it).
+# gamma (1/s, eq. 3.4) per robot: measured by tools.identify_gamma (tests re-measure it).
 GROUNDS: dict[str, GroundConfig] = {
     "stiff": GroundConfig(
         "stiff", solref=(0.005, 1.0), solimp=(0.99, 0.9999, 0.001, 0.5, 2.0)

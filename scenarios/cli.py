@@ -125,8 +125,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _add_run_commands(sub) -> None:
     from scenarios.commands import add_commands
-    from scenarios.figures import add_commands as add_figures
-    from scenarios.report import add_commands as add_report
+    from scenarios.figures.report import add_commands as add_report
+    from scenarios.figures.thesis import add_commands as add_figures
 
     add_commands(sub)
     add_figures(sub)

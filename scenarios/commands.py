@@ -12,13 +12,13 @@ from pathlib import Path
 
 import numpy as np
 
+from controller.certificate import axis_variables, check_axis, make_certificate
 from controller.models import CoMModel, Gains
-from scenarios import config as scenario_config
-from scenarios.certificate import axis_variables, check_axis, make_certificate
-from scenarios.recording import read_mcap
+from scenarios import schema as scenario_config
+from scenarios.runlog.mcap import read_mcap
 from scenarios.runner import AXES, source_bounds
 
-SCENARIO_DIR = Path(__file__).parent
+SCENARIO_DIR = Path(__file__).parent / "catalog"
 
 
 def available() -> dict[str, Path]:

@@ -16,22 +16,19 @@ from typing import Any
 
 import numpy as np
 
-from controller.linear_loop import Injected
+from controller.certificate import Certificate, make_certificate
+from controller.linear import Injected
 from controller.models import CoMModel, Gains
 from controller.optimal import optimal_gains
 from controller.uncertainty import SourceBounds
-from scenarios import config as scenario_config
-from scenarios.certificate import Certificate, axis_variables, check_axis, make_certificate
-from scenarios.disturbances import profile_values
+from scenarios import schema as scenario_config
+from scenarios.budgets import wbc_budget
 from scenarios.progress import Progress
-from scenarios.recording import McapLog
+from scenarios.runlog.mcap import McapLog
+from scenarios.runlog.summary import write_summary
+from scenarios.sim.injection import profile_values
 
 AXES = ("x", "y")
-# the exact plant leaves only rounding in the residual orthogonal to B
-# safety factor on the measured WBC budgets (the largest zoh realisation error and the largest
-# residual orthogonal to B over a calibration's runs, scenarios.calibrate): another trajectory of
-# the same kind was seen to exceed a calibration's maximum by up to 20 % (walk, 0.2 m/s)
-BUDGET_MARGIN = 1.5
 LINEAR_W_PERP = 1e-13  # m; rounding of mm-scale states is ~1e-17 (and the bounds carry it)
 
 
@@ -85,7 +82,7 @@ def resolve_gains(cfg: dict[str, Any], model: CoMModel, sources: SourceBounds,
 
 def _worst_case(cfg: dict[str, Any], cert: Certificate, n_ticks: int):
     """The exact worst case (on the linear loop) of the sources whose profile is ``wcs``."""
-    from controller.linear_loop import worst_case_injection
+    from controller.linear import worst_case_injection
 
     model = cert.model
 
@@ -146,72 +143,17 @@ def _inject(cfg: dict[str, Any], cert: Certificate, n_ticks: int) -> dict[str, d
             for axis in AXES}
 
 
-def budget_key(cfg: dict[str, Any]) -> str:
-    """Name of the calibration that measured this scenario's budget (scenarios.calibrate)."""
-    key = walking_key(cfg) if cfg["walk"]["enabled"] else "standing"
-    if cfg["ground"] == "compliant":
-        key += "_compliant"
-    if cfg["force_lag"] > 0.0:
-        key += f"_force_lag_{cfg['force_lag']:g}"
-    return key
 
 
-def walking_key(cfg: dict[str, Any]) -> str:
-    """The walking calibration whose speed range covers walk.speed (scenarios.calibrate)."""
-    from scenarios.calibrate import WALKING_SPEEDS
-
-    speed = abs(cfg["walk"]["speed"])
-    for key, fastest in sorted(WALKING_SPEEDS.items(), key=lambda kv: kv[1]):
-        if speed <= fastest + 1e-9:
-            return key
-    raise scenario_config.ScenarioError(
-        f"walk.speed: {cfg['walk']['speed']:g} m/s has no measured WBC budget; valid: |speed| <= "
-        f"{max(WALKING_SPEEDS.values()):g} m/s (scenarios.calibrate measures the budgets)")
 
 
-def wbc_budget(cfg: dict[str, Any]) -> tuple[float, float, float | None]:
-    """The robot's measured WBC budgets [m] for this scenario: (zoh, instantaneous, w_perp).
-
-    All come from the calibration ``budget_key(cfg)`` (scenarios.calibrate; a scenario without
-    one is refused): zoh, BUDGET_MARGIN times the largest error of the realised input seen by
-    the discrete dynamics over a period (added to u_peak); instantaneous, the largest 1 ms
-    realisation error of the WBC's own budget (wbc.budget), times BUDGET_MARGIN; w_perp,
-    BUDGET_MARGIN times the largest residual orthogonal to B the calibration measured (None if
-    it has none); prepare declares the larger of it and the one derived from the instantaneous
-    error at the scenario's tau.
-    """
-    import wbc
-
-    measured = wbc.budget(cfg["robot"])
-    zoh = measured.get("zoh_equivalent", {})
-    if cfg["walk"]["enabled"] and cfg["ground"] == "compliant":
-        # measured: walking on the pads, every touch-down leaves the first-order lag by 48-56 mm
-        # of realised input in one period at the identified gamma, and by 27.6 mm or more at any
-        # gamma (scenarios.gamma_fit on a 0.2 m/s walk): more than the sole's half-width allows,
-        # so no budget is declared and no certificate is claimed
-        raise scenario_config.ScenarioError(
-            "walk.enabled: no measured WBC budget for walking on the compliant ground (its "
-            "touch-downs depart from the first-order lag of eq. 3.4 by >= 27 mm at any gamma); "
-            "valid: ground = \"stiff\"")
-    key = budget_key(cfg)
-    if key not in zoh:
-        hint = f" --force-lag {cfg['force_lag']:g}" if cfg["force_lag"] > 0.0 else ""
-        raise scenario_config.ScenarioError(
-            f"{'force_lag' if hint else 'ground'}: no measured WBC budget {key!r} for "
-            f"{cfg['robot']}; measure it with `python -m scenarios.calibrate{hint}`")
-    cal = zoh[key]
-    inst = (max(measured["single_support"]["max"], measured["double_support"]["max"])
-            if cfg["walk"]["enabled"] else measured["standing"]["max"])
-    w_perp = cal.get("w_perp_max")
-    return (BUDGET_MARGIN * cal["max"], BUDGET_MARGIN * inst,
-            None if w_perp is None else BUDGET_MARGIN * w_perp)
 
 
 def prepare(cfg: dict[str, Any], w_perp_peak: float = LINEAR_W_PERP,
             budget: tuple[float, float, float | None] | None = None) -> RunContext:
     """Resolve model, sources, gains and bounds of a scenario; generate its disturbances.
 
-    ``budget`` replaces the robot's measured WBC budget (scenarios.calibrate, which measures it).
+    ``budget`` replaces the robot's measured WBC budget (tools.calibrate, which measures it).
     """
     omega, gamma = _robot_omega_gamma(cfg)
     model = CoMModel(cfg["model"], omega, gamma if cfg["model"] == "pdxp" else None)
@@ -227,14 +169,14 @@ def prepare(cfg: dict[str, Any], w_perp_peak: float = LINEAR_W_PERP,
     # the calibrations measure the residual at their own tau only; at another tau the bound
     # derived from the instantaneous error (it grows with tau, and with the gains) is declared
     # if larger
-    from scenarios.calibrate import CALIBRATION_TAU
+    from scenarios.budgets import CALIBRATION_TAU
 
     measured_here = w_perp_measured is not None and abs(cfg["tau"] - CALIBRATION_TAU) < 1e-12
     gains = resolve_gains(cfg, model, sources, w_perp_measured if measured_here else 0.0)
     cert = make_certificate(model, cfg["tau"], gains, sources, w_perp_peak)
     w_perp = w_perp_peak
     if cfg["plant"] == "mujoco":
-        from scenarios.mujoco_plant import w_perp_bound
+        from controller.certificate import w_perp_bound
 
         if measured_here:
             w_perp = w_perp_measured
@@ -273,40 +215,11 @@ def _feedback_message(ctx: RunContext, i: int, axis_logs: dict) -> dict[str, Any
     return msg
 
 
-def write_summary(out: Path, ctx: RunContext, axis_logs: dict, extra: dict[str, Any]) -> dict:
-    """Check every axis, write summary.json, return it."""
-    variables: dict[str, dict[str, float]] = {}
-    assumption = 0
-    for axis, log in axis_logs.items():
-        if len(log["u"]) == 0:  # the run ended before its first period closed
-            continue
-        chk = check_axis(ctx.cert, log["x"], log["x_ref"], log["u"], log["u_ref"],
-                         log.get("x_ref_next"))
-        assumption += chk.assumption_violations
-        variables.update(axis_variables(chk, axis))
-    bound_violations = sum(v["violations"] for v in variables.values())
-    summary = {
-        "passed": bound_violations == 0 and assumption == 0 and not extra.get("fell", False)
-        and not extra.get("error"),
-        "variables": variables,
-        "assumption_violations": assumption,
-        "bound_violations": bound_violations,
-        "u_peak": ctx.cert.u_peak,
-        "gains": {"k": ctx.cert.gains.k, "lam": ctx.cert.gains.lam},
-        "fell": False, "steps": 0, "distance_m": 0.0,
-        "cop_realisation": {"max_m": 0.0, "p99_m": 0.0},
-        "solver_failures": {"wbc": 0, "mpc": 0},
-        "timing": {"real_time_factor": 0.0, "wbc_solve_us_median": 0.0,
-                   "mpc_solve_us_median": 0.0, "tick_us_median": 0.0},
-    }
-    summary.update(extra)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
-    return summary
 
 
 def run_linear(ctx: RunContext, out: Path, mcap: McapLog, progress: Progress) -> dict:
-    """The exact linear plant, both axes (controller.linear_loop)."""
-    from controller.linear_loop import Injected, simulate
+    """The exact linear plant, both axes (controller.linear)."""
+    from controller.linear import Injected, simulate
 
     wall = time.perf_counter()
     axis_logs = {}
@@ -369,13 +282,13 @@ def run(cfg: dict[str, Any], out: Path, quiet: bool = False,
         if cfg["plant"] == "linear":
             summary = run_linear(ctx, out, mcap, progress)
         else:
-            from scenarios.mujoco_plant import run_mujoco
+            from scenarios.sim.plant import run_mujoco
 
             summary = run_mujoco(ctx, out, mcap, progress)
     finally:
         progress.close()
         mcap.close()
-    from scenarios.rerun_log import write_rrd
+    from scenarios.runlog.rerun import write_rrd
 
     if cfg["record"]["rerun"]:
         write_rrd(out)

@@ -12,7 +12,7 @@ from controller.mrpi import ratio, vertices
 from controller.optimal import optimal_gains
 from controller.regions import pcc_caption_vertices, pdxp_caption_ranges, stable_region
 from controller.uncertainty import SourceBounds
-from scenarios import figures
+from scenarios.figures import thesis as figures
 
 OMEGA = figures.DEFAULT_OMEGA
 

@@ -3,12 +3,12 @@
 import numpy as np
 import pytest
 
+from controller.certificate import make_certificate, shrink_polygon
 from controller.models import CoMModel, closed_loop
 from controller.mrpi import support, vertices
 from controller.regions import sample_stable_gains, stable_region
 from controller.uncertainty import SourceBounds
-from scenarios.certificate import make_certificate
-from scenarios.gaits import StandingGait, shrink_polygon
+from scenarios.sim.gaits import StandingGait
 
 RNG = np.random.default_rng(3)
 

@@ -1,10 +1,11 @@
-"""scenarios.gamma_fit against runs whose lag is known exactly (the linear Pd->XP plant)."""
+"""tools.gamma_fit against runs whose lag is known exactly (the linear Pd->XP plant)."""
 
 import numpy as np
 import pytest
 
-from scenarios import config, gamma_fit
+from scenarios import schema
 from scenarios.runner import run
+from tools import gamma_fit
 
 GAMMA = 80.0
 
@@ -17,7 +18,7 @@ def pdxp_run(tmp_path_factory):
            "tau": 0.01, "duration": 2.0, "seed": 3, "record": {"rerun": False},
            "gains": {"mode": "fixed", "k": 2.0, "lam": 0.0},
            "actuation": {"peak": 0.004, "profile": "uniform"}}
-    run(config.resolve(raw), out, quiet=True)
+    run(schema.resolve(raw), out, quiet=True)
     return out
 
 
@@ -38,7 +39,7 @@ def test_cli_prints_the_table_and_refuses_a_non_pdxp_log(pdxp_run, tmp_path, cap
     out = capsys.readouterr().out
     assert "best gamma 80.0 1/s" in out and out.count("\n") == 7
     other = tmp_path / "pcc"
-    run(config.resolve({"name": "p", "plant": "linear", "duration": 0.1,
+    run(schema.resolve({"name": "p", "plant": "linear", "duration": 0.1,
                         "record": {"rerun": False}}), other, quiet=True)
     assert gamma_fit.main([str(other)]) == 2
     assert "model is 'pcc'; the fit needs a \"pdxp\" log" in capsys.readouterr().err

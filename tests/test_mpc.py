@@ -13,7 +13,8 @@ import pytest
 from scipy.spatial import ConvexHull
 
 from controller.models import CoMModel, Gains, closed_loop, jury_violations
-from controller.mpc import (
+from controller.walking.loop import mpc_closed_loop
+from controller.walking.mpc import (
     MPCConfig,
     MPCError,
     RobustWalkingMPC,
@@ -21,8 +22,7 @@ from controller.mpc import (
     TighteningError,
     z_facets,
 )
-from controller.mpc_loop import mpc_closed_loop
-from controller.mpc_schedule import GaitTiming, standing_box
+from controller.walking.schedule import GaitTiming, standing_box
 
 OMEGA = 3.35
 TAU = 0.02

@@ -563,8 +563,8 @@ def test_orthogonal_residual_is_covered_by_the_bounds():
     """Exact linear loop x~+ = A_K x~ + w, w orthogonal to B at its declared peak, signed for
     the worst case of each row: the certificate reports no violation and the row reaches its
     w-part bound (>= 0.999), while the mRPI bound of B u^ alone would be exceeded."""
+    from controller.certificate import check_axis, make_certificate
     from controller.uncertainty import SourceBounds
-    from scenarios.certificate import check_axis, make_certificate
 
     model, tau, gains = CoMModel("pcc", 3.35), 0.01, Gains(2.0, 0.3)
     w_peak = 2e-4

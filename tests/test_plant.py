@@ -4,7 +4,7 @@ exceed it (10^5 ticks)."""
 import numpy as np
 import pytest
 
-from controller.linear_loop import Injected, simulate
+from controller.linear import Injected, simulate
 from controller.models import STATE_NAMES, CoMModel, closed_loop
 from controller.mrpi import tube_bounds, worst_case_sequence
 from controller.optimal import optimal_gains
@@ -65,7 +65,7 @@ def test_random_bounded_sources_never_exceed_bounds_over_1e5_ticks(name):
 def test_exact_worst_case_injection_is_bounded_and_tight_without_delay(delay):
     """The impulse-response worst case never exceeds the certificate; with no delay it reaches
     it (the sequence 4.19); with a delay it shows how much the composition (3.63) over-bounds."""
-    from controller.linear_loop import worst_case_injection
+    from controller.linear import worst_case_injection
 
     sources = SourceBounds(a_peak=0.006, n_peak=0.003, est_peak={"c": 0.001, "cdot": 0.004},
                            delay=delay)

@@ -8,20 +8,21 @@ import shutil
 import numpy as np
 import pytest
 
-from scenarios import config, report
-from scenarios.certificate import Certificate
+from controller.certificate import Certificate
+from scenarios import schema
 from scenarios.commands import available
-from scenarios.recording import McapLog, read_mcap
+from scenarios.figures import report
+from scenarios.runlog.mcap import McapLog, read_mcap
 from scenarios.runner import run
 
 
 @pytest.fixture(scope="module")
 def lip(tmp_path_factory):
     out = tmp_path_factory.mktemp("report") / "run"
-    cfg = config.load(available()["lip-worst-case"])
+    cfg = schema.load(available()["lip-worst-case"])
     cfg["duration"] = 2.0
     cfg["record"] = {**cfg.get("record", {}), "rerun": False}
-    summary = run(config.resolve(cfg), out, quiet=True)
+    summary = run(schema.resolve(cfg), out, quiet=True)
     files = report.make_report(out)
     return out, summary, files
 
@@ -59,7 +60,7 @@ def test_error_series_are_the_logged_errors_and_bounds(lip):
     e_end = np.array(fb[-1]["x"]["x_next"]) - np.array(fb[-1]["x"]["x_ref_next"])
     assert float(last["c_x"]) == pytest.approx(e_end[0], abs=1e-15)
     assert json.loads((out / "report" / "report.json").read_text())["model"] == "pcc"
-    scen = config.load(out / "scenario.toml")
+    scen = schema.load(out / "scenario.toml")
     lrows = Certificate.rows_for("pcc", scen["omega"])
     for i in (0, 17, len(fb) - 1):
         for a in ("x", "y"):
@@ -99,7 +100,7 @@ def test_top_view_paths_and_absent_supports(lip):
     out, _, _ = lip
     d = json.loads((out / "report" / "top_view.json").read_text())
     fb = _feedback(out)["/feedback"]
-    omega = config.load(out / "scenario.toml")["omega"]
+    omega = schema.load(out / "scenario.toml")["omega"]
     com, dcm, pc = (np.array(d["paths"][k]) for k in ("CoM", "DCM", "cCoP realised"))
     assert com.shape == (len(fb), 2)
     i = 11

@@ -9,11 +9,12 @@ from pathlib import Path
 import pytest
 
 import wbc
-from scenarios import config, source_table
+from scenarios import schema
 from scenarios.cli import main as cli
 from scenarios.commands import available
-from scenarios.recording import read_mcap
+from scenarios.runlog.mcap import read_mcap
 from scenarios.runner import run
+from tools import source_table
 
 RERUN = Path(sys.executable).parent / "rerun"
 
@@ -21,30 +22,30 @@ RERUN = Path(sys.executable).parent / "rerun"
 @pytest.fixture(scope="module")
 def lip_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("lip") / "run"
-    cfg = config.load(available()["lip-worst-case"])
+    cfg = schema.load(available()["lip-worst-case"])
     cfg["duration"] = 5.0
-    summary = run(config.resolve(cfg), out, quiet=True)
+    summary = run(schema.resolve(cfg), out, quiet=True)
     return out, summary
 
 
 def test_unknown_key_wrong_type_and_range_are_refused_with_the_field():
-    with pytest.raises(config.ScenarioError, match=r"^taux: unknown key; valid keys: .*tau"):
-        config.resolve({"taux": 0.01})
-    with pytest.raises(config.ScenarioError, match=r"^tau: expected float, got 'fast'"):
-        config.resolve({"tau": "fast"})
-    with pytest.raises(config.ScenarioError, match=r"^tau: 0\.5 outside the valid range"):
-        config.resolve({"tau": 0.5})
-    with pytest.raises(config.ScenarioError, match=r"^actuation.profile: 'sine' is not one of"):
-        config.resolve({"actuation": {"profile": "sine"}})
-    with pytest.raises(config.ScenarioError, match=r"^force_lag: 20.0 needs model = \"pdxp\""):
-        config.resolve({"force_lag": 20.0, "model": "pcc"})
-    with pytest.raises(config.ScenarioError, match=r"multiple of 0.001"):
-        config.resolve({"tau": 0.0105})
+    with pytest.raises(schema.ScenarioError, match=r"^taux: unknown key; valid keys: .*tau"):
+        schema.resolve({"taux": 0.01})
+    with pytest.raises(schema.ScenarioError, match=r"^tau: expected float, got 'fast'"):
+        schema.resolve({"tau": "fast"})
+    with pytest.raises(schema.ScenarioError, match=r"^tau: 0\.5 outside the valid range"):
+        schema.resolve({"tau": 0.5})
+    with pytest.raises(schema.ScenarioError, match=r"^actuation.profile: 'sine' is not one of"):
+        schema.resolve({"actuation": {"profile": "sine"}})
+    with pytest.raises(schema.ScenarioError, match=r"^force_lag: 20.0 needs model = \"pdxp\""):
+        schema.resolve({"force_lag": 20.0, "model": "pcc"})
+    with pytest.raises(schema.ScenarioError, match=r"multiple of 0.001"):
+        schema.resolve({"tau": 0.0105})
 
 
 def test_resolved_scenario_round_trips_through_toml():
-    cfg = config.resolve({"name": "x", "tau": 0.02, "actuation": {"peak": 0.01}})
-    assert config.resolve(__import__("tomllib").loads(config.dumps(cfg))) == cfg
+    cfg = schema.resolve({"name": "x", "tau": 0.02, "actuation": {"peak": 0.01}})
+    assert schema.resolve(__import__("tomllib").loads(schema.dumps(cfg))) == cfg
 
 
 def test_worst_case_run_reaches_its_bound_and_passes(lip_run):
@@ -110,9 +111,9 @@ def test_cli_gains_json(capsys):
 def test_non_finite_values_are_violations():
     import numpy as np
 
+    from controller.certificate import check_axis, make_certificate
     from controller.models import CoMModel, Gains
     from controller.uncertainty import SourceBounds
-    from scenarios.certificate import check_axis, make_certificate
 
     cert = make_certificate(CoMModel("pcc", 3.35), 0.01, Gains(2.0, 0.3),
                             SourceBounds(a_peak=0.01), 1e-9)
@@ -138,10 +139,10 @@ def test_source_table_delay_cases_are_tight_on_the_linear_plant(label, tmp_path)
 
     On MuJoCo the WBC's measured realisation budget is added to u_peak but not injected (8-10 %
     of these bounds for TALOS standing), so 0.9 here keeps the issue's 0.8 there. The case
-    marked conservative is the known exception (scenarios.source_table): < 0.8 even here.
+    marked conservative is the known exception (tools.source_table): < 0.8 even here.
     """
     raw = source_table.scenario(label, plant="linear", record={"rerun": False})
-    s = run(config.resolve(raw), tmp_path / "run", quiet=True)
+    s = run(schema.resolve(raw), tmp_path / "run", quiet=True)
     assert s["bound_violations"] == 0 and s["assumption_violations"] == 0
     assert s["variables"]["pc_x"]["bound"] >= 0.5 * 0.05
     tightness = s["variables"][source_table.target_row(raw)]["utilisation"]
@@ -153,11 +154,11 @@ def test_source_table_delay_cases_are_tight_on_the_linear_plant(label, tmp_path)
 
 def test_walking_budget_is_chosen_by_speed_and_refused_past_the_measured_range():
     """A walk uses the calibration measured at or above its speed; faster has no budget."""
-    from scenarios.calibrate import CALIBRATIONS, WALKING_SPEEDS
-    from scenarios.runner import BUDGET_MARGIN, wbc_budget
+    from scenarios.budgets import BUDGET_MARGIN, WALKING_SPEEDS, wbc_budget
+    from tools.calibrate import CALIBRATIONS
 
     def cfg(speed):
-        return config.resolve({"name": "w", "plant": "mujoco", "walk": {"enabled": True,
+        return schema.resolve({"name": "w", "plant": "mujoco", "walk": {"enabled": True,
                                                                           "speed": speed}})
 
     assert set(WALKING_SPEEDS) <= set(CALIBRATIONS)
@@ -166,5 +167,5 @@ def test_walking_budget_is_chosen_by_speed_and_refused_past_the_measured_range()
         zoh, _, w_perp = wbc_budget(cfg(speed))
         assert zoh == BUDGET_MARGIN * budgets[key]["max"]
         assert w_perp == BUDGET_MARGIN * budgets[key]["w_perp_max"]
-    with pytest.raises(config.ScenarioError, match=r"walk.speed: 0.35 .*<= 0.3"):
+    with pytest.raises(schema.ScenarioError, match=r"walk.speed: 0.35 .*<= 0.3"):
         wbc_budget(cfg(0.35))

@@ -8,19 +8,19 @@ from pathlib import Path
 import pytest
 
 import robots
-from scenarios import config
+from scenarios import schema
 from scenarios.cli import main as cli
 from scenarios.commands import available
-from scenarios.recording import read_mcap
+from scenarios.runlog.mcap import read_mcap
 from scenarios.runner import run
 
 RERUN = Path(sys.executable).parent / "rerun"
 
 
 def short(name: str, duration: float, **overrides):
-    cfg = config.load(available()[name])
+    cfg = schema.load(available()[name])
     cfg.update(duration=duration, **overrides)
-    return config.resolve(cfg)
+    return schema.resolve(cfg)
 
 
 @pytest.fixture(scope="module")
@@ -96,7 +96,7 @@ def test_compliant_ground_stands_certified_with_a_non_trivial_bound(tmp_path):
     half_width = min(robots.load("talos").sole_rectangles["left"].half_size)  # 0.05 m
     assert summary["variables"]["pc_x"]["bound"] < half_width
     assert cli(["check", str(out)]) == 0
-    with pytest.raises(config.ScenarioError, match=r"walk\.enabled: no measured WBC budget"):
+    with pytest.raises(schema.ScenarioError, match=r"walk\.enabled: no measured WBC budget"):
         run(short("compliant-ground", 1.0, walk={"enabled": True}), tmp_path / "w", quiet=True)
 
 

@@ -3,11 +3,10 @@
 import numpy as np
 import pytest
 
-from controller.linear_loop import Injected, simulate, worst_case_injection
+from controller.linear import Injected, LinearCoMPlant, simulate, worst_case_injection
 from controller.models import CoMModel, ModelError, closed_loop
 from controller.mrpi import orthogonal_direction, orthogonal_peak, ratio
 from controller.optimal import optimal_gains
-from controller.plant import LinearCoMPlant
 from controller.regions import sample_stable_gains, stable_region
 from controller.uncertainty import SourceBounds, delay_window, orthogonal_miss, u_peak
 

@@ -14,7 +14,7 @@ import pytest
 import robots
 import wbc
 from robots.standing import pd_gains, pd_torque
-from wbc import experiments as ex
+from tools import wbc_experiments as ex
 from wbc import measure
 from wbc.state import LWA, WholeBodyState
 from wbc.tasks import corner_index, corner_jacobians, corner_selector
@@ -243,7 +243,7 @@ def test_budget_file_loads():
     b = wbc.budget("talos")
     for key in ("double_support", "single_support", "standing"):
         assert 0.0 < b[key]["p99"] <= b[key]["max"] < 0.05
-    with pytest.raises(FileNotFoundError, match=r"wbc\.experiments"):
+    with pytest.raises(FileNotFoundError, match=r"tools\.wbc_experiments"):
         wbc.budget("nonexistent")
 
 
@@ -309,7 +309,7 @@ def test_lag_fit_recovers_a_known_gamma():
     rng = np.random.default_rng(2)
     t = np.arange(300) * 1e-3
     cmd = np.where(t > 0.01, 0.02, 0.0) + rng.normal(size=t.size) * 1e-3
-    from wbc.identify import fit_lag, lag_response
+    from tools.identify_gamma import fit_lag, lag_response
     for gamma in (20.0, 127.0, 900.0):
         real = np.concatenate([[0.0], lag_response(cmd[1:], 0.0, gamma, 1e-3)])
         fit = fit_lag(t, cmd, real, 0.02)
@@ -319,7 +319,7 @@ def test_lag_fit_recovers_a_known_gamma():
 def test_compliant_ground_is_the_first_order_lag_of_its_gamma():
     """On the pads the realised cCoP follows eq. 3.4 at the configured gamma (re-measured to 5 %),
     without the wrong-way jump of a leaky soft contact; the stiff ground shows no lag."""
-    from wbc.identify import identify_gamma
+    from tools.identify_gamma import identify_gamma
     comp = robots.load("talos", "compliant")
     fit = identify_gamma(comp)
     print(f"compliant: gamma {fit.gamma:.1f} 1/s, residual {fit.rel_rms:.3f}")

@@ -14,12 +14,12 @@ def budget_path(robot_name: str) -> Path:
 
 
 def budget(robot_name: str) -> dict:
-    """Budget dict of `robot_name` (see wbc.experiments.write_budget for the keys).
+    """Budget dict of `robot_name` (see tools.wbc_experiments.write_budget for the keys).
 
     Raises FileNotFoundError naming the command that measures it when absent.
     """
     path = budget_path(robot_name)
     if not path.exists():
         raise FileNotFoundError(f"no WBC budget for {robot_name!r} at {path}; measure it with "
-                                f"`python -m wbc.experiments {robot_name}`")
+                                f"`python -m tools.wbc_experiments {robot_name}`")
     return json.loads(path.read_text())

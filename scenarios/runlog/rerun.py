@@ -15,8 +15,8 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from scenarios.certificate import Certificate
-from scenarios.recording import read_mcap
+from controller.certificate import Certificate
+from scenarios.runlog.mcap import read_mcap
 
 TIMELINE = "sim_time"
 AXES = ("x", "y")

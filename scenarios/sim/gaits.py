@@ -10,18 +10,15 @@ from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
-from scipy.spatial import ConvexHull, HalfspaceIntersection
 
-from controller.models import closed_loop
-from controller.mpc import MPCConfig, RobustWalkingMPC, Tightening, TighteningError, z_facets
-from controller.mrpi import vertices
+from controller.certificate import Certificate, tightening
 from controller.uncertainty import (
     SourceBounds,
-    delay_window,
-    input_error_peak,
-    orthogonal_miss,
 )
-from scenarios.certificate import Certificate
+from controller.walking.mpc import (
+    MPCConfig,
+    RobustWalkingMPC,
+)
 from wbc import SwingTarget, swing_trajectory
 
 SIDES = ("left", "right")
@@ -98,51 +95,10 @@ class StandingGait:
         """Already at rest."""
 
 
-def estimation_box(cert: Certificate, sources: SourceBounds) -> np.ndarray:
-    """Half-widths (n,) of the Smith-predicted estimation error x^ = x - x' (3.45).
-
-    x^ = A_delta x^_{-delta} + sum_j piece_j d_{-1-j} - sum_j A(end_j) w_j, each source
-    independent and bounded (w_j: the declared residual orthogonal to B that the predictor misses,
-    ``controller.uncertainty.orthogonal_miss``).
-    """
-    a_delta, pieces = delay_window(cert.model, cert.tau, sources.delay)
-    est = sources.est_vector(cert.model)
-    if cert.model.model == "pdxp":  # the sensed p_c misses the model error (3.20)
-        est = est + np.array([0.0, sources.n_peak])
-    box = np.abs(a_delta) @ est + orthogonal_miss(cert.model, cert.tau, sources.delay,
-                                                  cert.w_perp_peak)
-    d_peak = input_error_peak(cert.model, sources) + sources.extra_u_peak
-    return box + sum((np.abs(p) * d_peak for p in pieces), np.zeros(cert.model.n_states))
 
 
-def shrink_polygon(verts: np.ndarray, half_widths: np.ndarray) -> np.ndarray:
-    """Vertices of Z ⊖ E, E the box of ``half_widths`` (Pontryagin difference), shape (m, 2).
-
-    The MPC sees the estimate x', not x: imposing x' - x_ref(0) in Z ⊖ E keeps the true
-    x - x_ref(0) in Z (the initial constraint of Mayne et al. 2005) whatever the estimation error.
-    """
-    f, g = z_facets(verts, max_facets=64)
-    g = g - np.abs(f) @ half_widths
-    if np.any(g <= 0.0):
-        raise TighteningError(
-            f"estimation error box {np.round(half_widths, 6).tolist()} does not fit inside Z: the "
-            "MPC's initial constraint x - x_ref(0) in Z cannot be guaranteed; reduce the "
-            "estimation error or the delay")
-    cut = HalfspaceIntersection(np.column_stack([f, -g]), np.zeros(2))
-    pts = cut.intersections
-    return pts[ConvexHull(pts).vertices]
 
 
-def tightening(cert: Certificate, sources: SourceBounds) -> Tightening:
-    """Margins of the MPC constraints from the certificate's bounds, and Z ⊖ E's vertices."""
-    a, b = cert.model.discretise(cert.tau)
-    a_k = closed_loop(a, b, cert.gains.row(cert.model.model))
-    z = vertices(a_k, b, cert.u_peak)
-    box = estimation_box(cert, sources)
-    if np.any(box > 0.0):
-        z = shrink_polygon(z, box)
-    return Tightening(pc=cert.bounds["pc"], c=cert.bounds.get("c", 0.0),
-                      xi=cert.bounds["xi"], z_vertices=z, pc_des=cert.bounds.get("pc_des"))
 
 
 class WalkingGait:

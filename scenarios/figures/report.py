@@ -31,8 +31,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from scenarios.certificate import Certificate
-from scenarios.recording import jsonable, read_mcap
+from controller.certificate import Certificate
+from scenarios.runlog.mcap import jsonable, read_mcap
 
 AXES = ("x", "y")
 DPI = 110
@@ -72,7 +72,7 @@ def load_run(run_dir: str | Path) -> dict:
         u = np.array([m[a]["u"] for m in fb], dtype=float)
         u_ref = np.array([m[a]["u_ref"] for m in fb], dtype=float)
         u_cmd = np.array([m[a].get("u_cmd", np.nan) for m in fb], dtype=float)
-        # the state after the last tick is checked too (scenarios.certificate.check_axis)
+        # the state after the last tick is checked too (controller.certificate.check_axis)
         x_all = np.vstack((x, [fb[-1][a]["x_next"]]))
         x_ref_all = np.vstack((x_ref, [fb[-1][a]["x_ref_next"]]))
         errors = {k: (x_all - x_ref_all) @ np.array(r) for k, r in rows.items()}

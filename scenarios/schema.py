@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from scenarios.disturbances import PROFILES
+from scenarios.sim.injection import PROFILES
 
 
 class ScenarioError(ValueError):
@@ -103,7 +103,7 @@ SCHEMA: dict[str, Any] = {
     "certificate": {
         "wbc_budget": Field(float, -1.0, -1.0, 1.0,
                             doc="WBC realisation budget added to u_peak [m]; -1: the robot's "
-                                "measured one (scenarios.calibrate)"),
+                                "measured one (tools.calibrate)"),
         "w_perp": Field(float, -1.0, -1.0, 1.0,
                         doc="bound of the residual orthogonal to B [m]; -1: derived"),
     },

@@ -2,14 +2,14 @@
 
 An experiment, not a test (about 25 s per pad setting). For each setting of the compliant
 ground's pads (``robots.config.PadConfig``: stiffness N/m per sole, damping rate 1/s, pad_omega
-rad/s) it identifies gamma (``wbc.identify.identify_gamma``), runs the two walking calibration
-walks (0.2 m/s; scenarios.calibrate) on that ground with the Pd->XP model at that gamma and the
+rad/s) it identifies gamma (``tools.identify_gamma``), runs the two walking calibration
+walks (0.2 m/s; tools.calibrate) on that ground with the Pd->XP model at that gamma and the
 optimal gains, measures the realisation error of the realised input (zoh) and the residual
 orthogonal to B, and composes the cCoP bound a certificate would declare from them
 (``BUDGET_MARGIN`` on both, no other source), to compare with the sole's half-width (0.05 m):
 the MPC refuses to start above it.
 
-    python -m bench.pad_frontier [--pads 1e6,50,60 3e6,50,150 1e7,50,150]
+    python -m tools.pad_frontier [--pads 1e6,50,60 3e6,50,150 1e7,50,150]
 """
 
 from __future__ import annotations
@@ -20,14 +20,14 @@ from dataclasses import replace
 from pathlib import Path
 
 import robots
+from controller.certificate import make_certificate
 from controller.models import CoMModel
 from controller.optimal import optimal_gains
 from controller.uncertainty import SourceBounds
 from robots.config import GROUNDS
-from scenarios.calibrate import CALIBRATION_TAU, CALIBRATIONS, measure_run
-from scenarios.certificate import make_certificate
-from scenarios.runner import BUDGET_MARGIN
-from wbc.identify import identify_gamma
+from scenarios.budgets import BUDGET_MARGIN, CALIBRATION_TAU
+from tools.calibrate import CALIBRATIONS, measure_run
+from tools.identify_gamma import identify_gamma
 
 DEFAULT_PADS = ("1e6,50,60", "3e6,50,150", "1e7,50,150")
 

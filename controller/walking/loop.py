@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controller.mpc import Plan, RobustWalkingMPC
+from controller.walking.mpc import Plan, RobustWalkingMPC
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import ConvexHull
+from scipy.spatial import ConvexHull, HalfspaceIntersection
 
 from controller.models import CoMModel, Gains, closed_loop
 from controller.mrpi import (
@@ -28,7 +28,14 @@ from controller.mrpi import (
     tube_bounds,
     vertices,
 )
-from controller.uncertainty import SourceBounds, u_peak
+from controller.uncertainty import (
+    SourceBounds,
+    delay_window,
+    input_error_peak,
+    orthogonal_miss,
+    u_peak,
+)
+from controller.walking.mpc import Tightening, TighteningError, z_facets
 
 # relative slack for floating-point rounding in the comparisons (the exact plant reaches its
 # bounds to ~1e-15; anything beyond this is a real violation)
@@ -167,3 +174,65 @@ def _worst(values: np.ndarray, bound: float) -> tuple[float, int]:
     bad = ~(values <= bound * (1 + RTOL) + 1e-15)
     top = float(np.nanmax(values)) if np.any(np.isfinite(values)) else float("nan")
     return (float("nan") if np.any(np.isnan(values)) else top), int(np.sum(bad))
+
+
+def w_perp_bound(cert: Certificate, budget_m: float) -> float:
+    """Bound of the residual orthogonal to B caused by a realised cCoP varying within a period.
+
+    A realised input pc(s) = u + eps(s) with |eps| <= 2 budget adds int_0^tau e^{G s} H eps ds to
+    x~+; its component orthogonal to B is bounded by sum_j |P_ij| 2 budget int |[e^{Gs} H]_j| ds.
+    """
+    _, h = cert.model.continuous()
+    s = np.linspace(0.0, cert.tau, 401)
+    vals = np.array([np.abs(cert.model.discretise(t)[0] @ h) for t in s])
+    integral = np.trapezoid(vals, s, axis=0) * (1 + 1e-3)
+    _, b = cert.model.discretise(cert.tau)
+    proj = np.eye(len(b)) - np.outer(b, b) / (b @ b)
+    return float(np.max(np.abs(proj) @ (2.0 * budget_m * integral)))
+
+
+def estimation_box(cert: Certificate, sources: SourceBounds) -> np.ndarray:
+    """Half-widths (n,) of the Smith-predicted estimation error x^ = x - x' (3.45).
+
+    x^ = A_delta x^_{-delta} + sum_j piece_j d_{-1-j} - sum_j A(end_j) w_j, each source
+    independent and bounded (w_j: the declared residual orthogonal to B that the predictor misses,
+    ``controller.uncertainty.orthogonal_miss``).
+    """
+    a_delta, pieces = delay_window(cert.model, cert.tau, sources.delay)
+    est = sources.est_vector(cert.model)
+    if cert.model.model == "pdxp":  # the sensed p_c misses the model error (3.20)
+        est = est + np.array([0.0, sources.n_peak])
+    box = np.abs(a_delta) @ est + orthogonal_miss(cert.model, cert.tau, sources.delay,
+                                                  cert.w_perp_peak)
+    d_peak = input_error_peak(cert.model, sources) + sources.extra_u_peak
+    return box + sum((np.abs(p) * d_peak for p in pieces), np.zeros(cert.model.n_states))
+
+
+def shrink_polygon(verts: np.ndarray, half_widths: np.ndarray) -> np.ndarray:
+    """Vertices of Z ⊖ E, E the box of ``half_widths`` (Pontryagin difference), shape (m, 2).
+
+    The MPC sees the estimate x', not x: imposing x' - x_ref(0) in Z ⊖ E keeps the true
+    x - x_ref(0) in Z (the initial constraint of Mayne et al. 2005) whatever the estimation error.
+    """
+    f, g = z_facets(verts, max_facets=64)
+    g = g - np.abs(f) @ half_widths
+    if np.any(g <= 0.0):
+        raise TighteningError(
+            f"estimation error box {np.round(half_widths, 6).tolist()} does not fit inside Z: the "
+            "MPC's initial constraint x - x_ref(0) in Z cannot be guaranteed; reduce the "
+            "estimation error or the delay")
+    cut = HalfspaceIntersection(np.column_stack([f, -g]), np.zeros(2))
+    pts = cut.intersections
+    return pts[ConvexHull(pts).vertices]
+
+
+def tightening(cert: Certificate, sources: SourceBounds) -> Tightening:
+    """Margins of the MPC constraints from the certificate's bounds, and Z ⊖ E's vertices."""
+    a, b = cert.model.discretise(cert.tau)
+    a_k = closed_loop(a, b, cert.gains.row(cert.model.model))
+    z = vertices(a_k, b, cert.u_peak)
+    box = estimation_box(cert, sources)
+    if np.any(box > 0.0):
+        z = shrink_polygon(z, box)
+    return Tightening(pc=cert.bounds["pc"], c=cert.bounds.get("c", 0.0),
+                      xi=cert.bounds["xi"], z_vertices=z, pc_des=cert.bounds.get("pc_des"))

@@ -7,7 +7,7 @@ the reference the CoM feedback u = u_ref + K (x - x_ref) (3.33) tracks:
   footstep positions (fixed step timing) and the initial reference state x_ref(0);
 - prediction x_ref(j+1) = A_T x_ref(j) + B_T u_ref(j), exact ZOH at T = t_mpc (3.27), condensed so
   the QP has only those variables;
-- constraints: u_ref in the support of its sample (see controller.mpc_schedule; samples are
+- constraints: u_ref in the support of its sample (see controller.walking.schedule; samples are
   aligned with the contact phases) shrunk by the cCoP bound (P - (KZ + V)); footsteps in the
   stepping area relative to the previous foot; the CoM in its kinematic box around the support
   centre shrunk by the CoM bound; terminal capturability: the final DCM in the last support shrunk
@@ -68,7 +68,7 @@ from scipy.optimize import linprog
 from scipy.spatial import ConvexHull
 
 from controller.models import CoMModel, Gains, closed_loop, jury_violations
-from controller.mpc_schedule import (
+from controller.walking.schedule import (
     FEET,
     ContactSchedule,
     GaitTiming,

@@ -8,7 +8,7 @@ Every profile returns values in [-peak, peak]; the peak is the declared bound of
 - ``square``: +-peak alternating every half ``period_s``;
 - ``random-extreme``: independent +-peak samples (reaches every sign combination eventually);
 - ``wcs``: the exact worst case of the loop for a chosen tracking error (the scenario runner
-  computes it with controller.linear_loop.worst_case_injection; with no delay it is the sequence
+  computes it with controller.linear.worst_case_injection; with no delay it is the sequence
   (4.19) pushed through each source's sign in u^).
 """
 

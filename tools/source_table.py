@@ -17,7 +17,7 @@ bound counts them twice; its excess is 2 |K B_delta| a^ and, with the optimal ga
 linear plant, the worst case reaches 0.80 of the bound at 30 ms (0.96 at 1 ms, 0.76 at 50 ms).
 That row is kept, marked conservative (``CONSERVATIVE``).
 
-    python -m scenarios.source_table [--duration 10] [--out DIR]
+    python -m tools.source_table [--duration 10] [--out DIR]
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ import argparse
 import tempfile
 from pathlib import Path
 
-from scenarios import config
+from scenarios import schema
 from scenarios.runner import run
 
 BASE = {"plant": "mujoco", "robot": "talos", "model": "pcc", "tau": 0.01, "seed": 21,
@@ -79,7 +79,7 @@ def main() -> int:
     print("|---|---|---|---|---|---|---|---|---|")
     for i, label in enumerate(CASES):
         raw = scenario(label, args.duration)
-        s = run(config.resolve(raw), out / f"case-{i}", quiet=True)
+        s = run(schema.resolve(raw), out / f"case-{i}", quiet=True)
         key = target_row(raw)
         row = s["variables"][key]
         print(f"| {label} | {key} | {1e3 * s['variables']['pc_x']['bound']:.2f} | "

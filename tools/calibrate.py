@@ -21,7 +21,7 @@ and written to ``wbc/budgets/<robot>.json`` under ``"zoh_equivalent"``:
 A calibration is one override dict or a list of them (the budget is then the maximum over the
 runs, and "runs" records each run's own maximum).
 
-    python -m scenarios.calibrate [--robot talos]
+    python -m tools.calibrate [--robot talos]
 """
 
 from __future__ import annotations
@@ -33,9 +33,10 @@ from pathlib import Path
 
 import numpy as np
 
-from scenarios import config
-from scenarios.certificate import check_axis
-from scenarios.recording import read_mcap
+from controller.certificate import check_axis
+from scenarios import schema
+from scenarios.budgets import CALIBRATION_TAU
+from scenarios.runlog.mcap import read_mcap
 from scenarios.runner import run
 
 # the calibrations run with no WBC budget of their own (so they do not assume what they measure);
@@ -63,10 +64,6 @@ CALIBRATIONS = {
          "actuation": {"peak": 0.004, "profile": "uniform"}},
     ],
 }
-# feedback period of every calibration run [s]
-CALIBRATION_TAU = 0.01
-# the fastest walk each walking calibration covers [m/s]
-WALKING_SPEEDS = {"walking": 0.2, "walking_fast": 0.3}
 
 
 def zoh_error(run_dir: Path) -> np.ndarray:
@@ -120,7 +117,7 @@ def measure_run(robot: str, name: str, overrides: dict, tmp: Path
     """One calibration run: (zoh errors (N, 2) m, w_perp max m, instantaneous cop error max m)."""
     raw = {"name": f"calibrate-{name}", "plant": "mujoco", "robot": robot,
            "tau": CALIBRATION_TAU, "seed": 0, "record": {"rerun": False}, **overrides}
-    summary = run(config.resolve(raw), tmp / name, quiet=True, budget=NO_BUDGET)
+    summary = run(schema.resolve(raw), tmp / name, quiet=True, budget=NO_BUDGET)
     if summary["fell"] or summary.get("error"):
         raise RuntimeError(f"calibration {name}: the robot fell or the run failed "
                            f"({summary.get('error') or 'fell'}); budget not written")

@@ -52,7 +52,7 @@ from controller.regions import (
     stable_region,
 )
 from controller.uncertainty import SourceBounds, u_peak
-from scenarios.recording import jsonable
+from scenarios.runlog.mcap import jsonable
 
 DEFAULT_OMEGA = 3.3463  # TALOS, 1/s (robots.load("talos").omega)
 TAU_MAPS = 0.1  # s, period of the gain-plane figures (3.2-3.3, 4.x, 5.1-5.5, 5.11-5.12)

@@ -1,6 +1,6 @@
 """Identification of a ground's cCoP lag gamma (thesis eq. 3.4, p' = gamma (p_d - p)) with the WBC.
 
-Experiment: the robot stands under the WBC and CoM feedback (wbc.experiments.run_step); at
+Experiment: the robot stands under the WBC and CoM feedback (tools.wbc_experiments.run_step); at
 `t_step` the commanded cCoP jumps by `amplitude` m forward for `hold` s. The realised cCoP (from
 the true CoM acceleration, wbc.measure) is fitted, over `window` s from just before the jump, as
 the exact zero-order-hold response of the first-order lag to the logged command. On the stiff
@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from wbc.experiments import run_step
+from tools.wbc_experiments import run_step
 
 GAMMA_MAX = 5000.0  # 1/s, upper end of the fit (5 time constants in one 1 ms step)
 
@@ -38,7 +38,7 @@ def lag_response(p_cmd: np.ndarray, p0: float, gamma: float, h: float) -> np.nda
 
     That is how the realised cCoP is logged (wbc.measure: from the contact forces of step k,
     which the command of step k produced), and how the feedback reads it (the last step's value
-    at each feedback tick, scenarios.mujoco_plant).
+    at each feedback tick, scenarios.sim.plant).
     """
     a = np.exp(-gamma * h)
     p = np.empty_like(p_cmd)

@@ -20,10 +20,9 @@ import numpy as np
 
 import robots
 from controller.feedback import SmithFeedback
-from scenarios.certificate import Certificate
-from scenarios.gaits import StandingGait, WalkingGait, sole_centre
 from scenarios.progress import Progress
-from scenarios.recording import McapLog
+from scenarios.runlog.mcap import McapLog
+from scenarios.sim.gaits import StandingGait, WalkingGait, sole_centre
 from wbc import WBCCommand, WholeBodyController
 from wbc.measure import realised_ccop, soles_only, true_com
 
@@ -44,19 +43,6 @@ def axis_states(model_name: str, omega: float, c, cdot, pc) -> np.ndarray:
     return np.column_stack([xi, pc])
 
 
-def w_perp_bound(cert: Certificate, budget_m: float) -> float:
-    """Bound of the residual orthogonal to B caused by a realised cCoP varying within a period.
-
-    A realised input pc(s) = u + eps(s) with |eps| <= 2 budget adds int_0^tau e^{G s} H eps ds to
-    x~+; its component orthogonal to B is bounded by sum_j |P_ij| 2 budget int |[e^{Gs} H]_j| ds.
-    """
-    _, h = cert.model.continuous()
-    s = np.linspace(0.0, cert.tau, 401)
-    vals = np.array([np.abs(cert.model.discretise(t)[0] @ h) for t in s])
-    integral = np.trapezoid(vals, s, axis=0) * (1 + 1e-3)
-    _, b = cert.model.discretise(cert.tau)
-    proj = np.eye(len(b)) - np.outer(b, b) / (b @ b)
-    return float(np.max(np.abs(proj) @ (2.0 * budget_m * integral)))
 
 
 @dataclass
@@ -234,7 +220,7 @@ def _shares(stats: _Stats, wall: float) -> dict[str, float]:
 
 def run_mujoco(ctx, out: Path, mcap: McapLog, progress: Progress) -> dict:
     """Run ``ctx`` on MuJoCo; stream /feedback, /wbc, /tf, /supports; return the summary."""
-    from scenarios.runner import write_summary
+    from scenarios.runlog.summary import write_summary
 
     sim = MujocoRun(ctx, mcap, progress)
     stats = _Stats(ctx.n_ticks * sim.tau_ticks)

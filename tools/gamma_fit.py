@@ -1,14 +1,14 @@
 """Fit the CoP lag gamma (thesis eq. 3.4) to logged Pd->XP runs, in the certificate's terms.
 
-``wbc.identify.identify_gamma`` fits gamma to one commanded step. A certificate needs more: over
+``tools.identify_gamma`` fits gamma to one commanded step. A certificate needs more: over
 a whole run, the realised input seen through the discrete dynamics (3.31) at that gamma,
 u = B.(x+ - A x)/|B|^2, must stay near what was asked, u_cmd + a^ - n^ (the WBC budget of
-``scenarios.calibrate`` is the largest such error). This module evaluates that error on logged
+``tools.calibrate`` is the largest such error). This module evaluates that error on logged
 runs for a range of gamma, so one sees which gamma the runs support and what budget it costs.
 The states (xi, p_c) of a Pd->XP log do not depend on gamma (the DCM and the realised cCoP), so
 one log serves every gamma.
 
-    python -m scenarios.gamma_fit RUN_DIR [RUN_DIR ...] [--gamma-min 20 --gamma-max 5000]
+    python -m tools.gamma_fit RUN_DIR [RUN_DIR ...] [--gamma-min 20 --gamma-max 5000]
 """
 
 from __future__ import annotations
@@ -21,8 +21,8 @@ from pathlib import Path
 import numpy as np
 
 from controller.models import CoMModel
-from scenarios import config as scenario_config
-from scenarios.recording import read_mcap
+from scenarios import schema as scenario_config
+from scenarios.runlog.mcap import read_mcap
 
 
 class GammaFitError(ValueError):

@@ -3,8 +3,8 @@
 The feedback (every `period` s, zero-order hold, eq. 3.21) is the P->CCdot law
     p_c_cmd = p_c_ref + k (c~ + lam cdot~),  c~ = c - c_ref, cdot~ = cdot - cdot_ref (xy),
 from MuJoCo's true CoM. At every 1 ms step the WBC realises p_c_cmd and the testbed measures the
-realised cCoP from the step's contact forces (wbc.measure). Run `python -m wbc.experiments talos`
-to measure the budget and write wbc/budgets/talos.json.
+realised cCoP from the step's contact forces (wbc.measure). Run
+`python -m tools.wbc_experiments talos` to measure the budget and write wbc/budgets/talos.json.
 """
 
 from __future__ import annotations

@@ -1,0 +1,40 @@
+"""summary.json: the verdict of a run and its figures, written when the run ends."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+from controller.certificate import axis_variables, check_axis
+
+
+def write_summary(out: Path, ctx, axis_logs: dict, extra: dict[str, Any]) -> dict:
+    """Check every axis, write summary.json, return it."""
+    variables: dict[str, dict[str, float]] = {}
+    assumption = 0
+    for axis, log in axis_logs.items():
+        if len(log["u"]) == 0:  # the run ended before its first period closed
+            continue
+        chk = check_axis(ctx.cert, log["x"], log["x_ref"], log["u"], log["u_ref"],
+                         log.get("x_ref_next"))
+        assumption += chk.assumption_violations
+        variables.update(axis_variables(chk, axis))
+    bound_violations = sum(v["violations"] for v in variables.values())
+    summary = {
+        "passed": bound_violations == 0 and assumption == 0 and not extra.get("fell", False)
+        and not extra.get("error"),
+        "variables": variables,
+        "assumption_violations": assumption,
+        "bound_violations": bound_violations,
+        "u_peak": ctx.cert.u_peak,
+        "gains": {"k": ctx.cert.gains.k, "lam": ctx.cert.gains.lam},
+        "fell": False, "steps": 0, "distance_m": 0.0,
+        "cop_realisation": {"max_m": 0.0, "p99_m": 0.0},
+        "solver_failures": {"wbc": 0, "mpc": 0},
+        "timing": {"real_time_factor": 0.0, "wbc_solve_us_median": 0.0,
+                   "mpc_solve_us_median": 0.0, "tick_us_median": 0.0},
+    }
+    summary.update(extra)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
+    return summary
