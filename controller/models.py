@@ -16,12 +16,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from controller.errors import BoundwalkError
+
 MODELS = ("pcc", "px", "pdxp")
 
 STATE_NAMES = {"pcc": ("c", "cdot"), "px": ("xi",), "pdxp": ("xi", "pc")}
 
 
-class ModelError(ValueError):
+class ModelError(BoundwalkError):
     """A model name or parameter outside its valid range."""
 
 

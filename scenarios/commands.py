@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from controller.certificate import axis_variables, check_axis, make_certificate
+from controller.errors import BoundwalkError
 from controller.models import CoMModel, Gains
 from scenarios import schema as scenario_config
 from scenarios.runlog.mcap import read_mcap
@@ -72,7 +73,7 @@ def print_table(variables: dict, assumption_violations: int) -> None:
     print(f"assumption violations: {assumption_violations}")
 
 
-class IncompleteLogError(Exception):
+class IncompleteLogError(BoundwalkError):
     """A log directory that cannot be checked (missing file, truncated data)."""
 
 

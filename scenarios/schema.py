@@ -12,10 +12,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from controller.errors import BoundwalkError
 from scenarios.sim.injection import PROFILES
 
 
-class ScenarioError(ValueError):
+class ScenarioError(BoundwalkError):
     """A scenario field with a wrong key, type or value."""
 
 

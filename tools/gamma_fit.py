@@ -20,12 +20,13 @@ from pathlib import Path
 
 import numpy as np
 
+from controller.errors import BoundwalkError
 from controller.models import CoMModel
 from scenarios import schema as scenario_config
 from scenarios.runlog.mcap import read_mcap
 
 
-class GammaFitError(ValueError):
+class GammaFitError(BoundwalkError):
     """A log that cannot be used for the fit (not Pd->XP, no feedback ticks)."""
 
 

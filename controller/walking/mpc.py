@@ -67,6 +67,7 @@ from proxsuite import proxqp
 from scipy.optimize import linprog
 from scipy.spatial import ConvexHull
 
+from controller.errors import BoundwalkError
 from controller.models import CoMModel, Gains, closed_loop, jury_violations
 from controller.walking.schedule import (
     FEET,
@@ -94,7 +95,7 @@ _VIOL_TOL = 1e-6  # [m] violation accepted from the solver (absorbed by MPCConfi
 FAMILIES = ("cop", "kinematic", "terminal", "stepping", "initial")
 
 
-class MPCError(ValueError):
+class MPCError(BoundwalkError):
     """An invalid MPC configuration or call."""
 
 

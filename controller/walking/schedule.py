@@ -48,11 +48,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from controller.errors import BoundwalkError
+
 FEET = ("left", "right")
 _EPS_T = 1e-9  # [s] tolerance on phase boundaries
 
 
-class ScheduleError(ValueError):
+class ScheduleError(BoundwalkError):
     """An invalid gait timing or foot name."""
 
 

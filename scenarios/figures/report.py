@@ -32,6 +32,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from controller.certificate import Certificate
+from controller.errors import BoundwalkError
 from scenarios.runlog.mcap import jsonable, read_mcap
 
 AXES = ("x", "y")
@@ -42,7 +43,7 @@ LABELS = {"c": r"$\tilde c$", "cdot": r"$\dot{\tilde c}$", "xi": r"$\tilde\xi$",
           "pc": r"$\tilde p_c$", "pc_des": r"$\tilde p_{c,des}$"}
 
 
-class ReportError(ValueError):
+class ReportError(BoundwalkError):
     """A run directory that cannot be reported (missing file, no feedback data)."""
 
 
