@@ -12,22 +12,20 @@ import sys
 import tempfile
 from pathlib import Path
 
-from scenarios import schema
-
 BENCHES = ("bench.bench_bounds", "bench.bench_robots", "bench.bench_wbc", "bench.bench_mpc")
 
 
 def closed_loop(repeats: int = 3) -> None:
     """The walk scenario with recording on, `repeats` times: RTF each time (it varies with the
     machine's load, printed beside it) and where the time goes in the median run."""
-    from scenarios.commands import available
+    from scenarios import catalog
     from scenarios.runner import run
 
     timings = []
     with tempfile.TemporaryDirectory() as tmp:
         for i in range(repeats):
             load = os.getloadavg()[0]
-            summary = run(schema.load(available()["walk"]), Path(tmp) / f"walk-{i}", quiet=True)
+            summary = run(catalog.load("walk"), Path(tmp) / f"walk-{i}", quiet=True)
             timings.append(summary["timing"])
             print(f"run {i}: real-time factor {summary['timing']['real_time_factor']:.2f} "
                   f"(load average before: {load:.2f})", flush=True)

@@ -2,86 +2,100 @@
 
 The budgets are measured by ``python -m tools.calibrate`` and stored in ``wbc/budgets/<robot>.json``
 (``wbc.budget`` reads them); this module picks the calibration that covers a scenario, applies the
-safety margin, and refuses a scenario that no calibration covers.
+safety margin, and refuses a scenario that no calibration covers. The margin, the calibrations'
+feedback period and the walking speed classes are defined here and nowhere else.
 """
 
 from __future__ import annotations
 
-from typing import Any
+from dataclasses import dataclass
 
-from scenarios import schema as scenario_config
+import wbc
+from scenarios.schema import ScenarioError
+from scenarios.spec import Scenario
 
-# the exact plant leaves only rounding in the residual orthogonal to B
+__all__ = ["BUDGET_MARGIN", "CALIBRATION_TAU", "WALKING_SPEEDS", "WBCBudget", "budget_for"]
+
 # safety factor on the measured WBC budgets (the largest zoh realisation error and the largest
 # residual orthogonal to B over a calibration's runs, tools.calibrate): another trajectory of
 # the same kind was seen to exceed a calibration's maximum by up to 20 % (walk, 0.2 m/s)
 BUDGET_MARGIN = 1.5
+# feedback period of every calibration run [s]
+CALIBRATION_TAU = 0.01
+# the fastest walk each walking calibration covers [m/s]
+WALKING_SPEEDS = {"walking": 0.2, "walking_fast": 0.3}
 
 
-def budget_key(cfg: dict[str, Any]) -> str:
+@dataclass(frozen=True)
+class WBCBudget:
+    """What the WBC's realisation adds to the certificate, margin included [m].
+
+    Attributes:
+        zoh: bound of the realised input's error seen by the discrete dynamics over a period,
+            added to u_peak (3.36).
+        instantaneous: bound of the 1 ms realisation error (the WBC's own figure); it bounds
+            the within-period variation, hence a derived residual orthogonal to B.
+        w_perp: the largest residual orthogonal to B the calibration measured; None if none.
+        provenance: where the numbers come from (``talos:walking`` or a caller's label).
+    """
+
+    zoh: float
+    instantaneous: float
+    w_perp: float | None
+    provenance: str
+
+
+def calibration_key(scenario: Scenario) -> str:
     """Name of the calibration that measured this scenario's budget (tools.calibrate)."""
-    key = walking_key(cfg) if cfg["walk"]["enabled"] else "standing"
-    if cfg["ground"] == "compliant":
+    key = walking_key(scenario) if scenario.walk.enabled else "standing"
+    if scenario.ground == "compliant":
         key += "_compliant"
-    if cfg["force_lag"] > 0.0:
-        key += f"_force_lag_{cfg['force_lag']:g}"
+    if scenario.force_lag is not None:
+        key += f"_force_lag_{scenario.force_lag:g}"
     return key
 
 
-def walking_key(cfg: dict[str, Any]) -> str:
+def walking_key(scenario: Scenario) -> str:
     """The walking calibration whose speed range covers walk.speed (tools.calibrate)."""
-
-
-    speed = abs(cfg["walk"]["speed"])
+    speed = abs(scenario.walk.speed)
     for key, fastest in sorted(WALKING_SPEEDS.items(), key=lambda kv: kv[1]):
         if speed <= fastest + 1e-9:
             return key
-    raise scenario_config.ScenarioError(
-        f"walk.speed: {cfg['walk']['speed']:g} m/s has no measured WBC budget; valid: |speed| <= "
+    raise ScenarioError(
+        f"walk.speed: {scenario.walk.speed:g} m/s has no measured WBC budget; valid: |speed| <= "
         f"{max(WALKING_SPEEDS.values()):g} m/s (tools.calibrate measures the budgets)")
 
 
-def wbc_budget(cfg: dict[str, Any]) -> tuple[float, float, float | None]:
-    """The robot's measured WBC budgets [m] for this scenario: (zoh, instantaneous, w_perp).
+def budget_for(scenario: Scenario) -> WBCBudget:
+    """The robot's measured WBC budget for this scenario, BUDGET_MARGIN applied.
 
-    All come from the calibration ``budget_key(cfg)`` (tools.calibrate; a scenario without
-    one is refused): zoh, BUDGET_MARGIN times the largest error of the realised input seen by
-    the discrete dynamics over a period (added to u_peak); instantaneous, the largest 1 ms
-    realisation error of the WBC's own budget (wbc.budget), times BUDGET_MARGIN; w_perp,
-    BUDGET_MARGIN times the largest residual orthogonal to B the calibration measured (None if
-    it has none); prepare declares the larger of it and the one derived from the instantaneous
-    error at the scenario's tau.
+    zoh and w_perp come from the calibration ``calibration_key(scenario)`` (a scenario without
+    one is refused); instantaneous is the largest 1 ms realisation error of the WBC's own
+    budget (standing, or the larger of single and double support when walking). The runner
+    declares the larger of w_perp and the residual derived from the instantaneous error.
     """
-    import wbc
-
-    measured = wbc.budget(cfg["robot"])
+    measured = wbc.budget(scenario.robot)
     zoh = measured.get("zoh_equivalent", {})
-    if cfg["walk"]["enabled"] and cfg["ground"] == "compliant":
+    if scenario.walk.enabled and scenario.ground == "compliant":
         # measured: walking on the pads, every touch-down leaves the first-order lag by 48-56 mm
         # of realised input in one period at the identified gamma, and by 27.6 mm or more at any
         # gamma (tools.gamma_fit on a 0.2 m/s walk): more than the sole's half-width allows,
         # so no budget is declared and no certificate is claimed
-        raise scenario_config.ScenarioError(
+        raise ScenarioError(
             "walk.enabled: no measured WBC budget for walking on the compliant ground (its "
             "touch-downs depart from the first-order lag of eq. 3.4 by >= 27 mm at any gamma); "
             "valid: ground = \"stiff\"")
-    key = budget_key(cfg)
+    key = calibration_key(scenario)
     if key not in zoh:
-        hint = f" --force-lag {cfg['force_lag']:g}" if cfg["force_lag"] > 0.0 else ""
-        raise scenario_config.ScenarioError(
+        lag = scenario.force_lag
+        hint = f" --force-lag {lag:g}" if lag is not None else ""
+        raise ScenarioError(
             f"{'force_lag' if hint else 'ground'}: no measured WBC budget {key!r} for "
-            f"{cfg['robot']}; measure it with `python -m tools.calibrate{hint}`")
+            f"{scenario.robot}; measure it with `python -m tools.calibrate{hint}`")
     cal = zoh[key]
     inst = (max(measured["single_support"]["max"], measured["double_support"]["max"])
-            if cfg["walk"]["enabled"] else measured["standing"]["max"])
+            if scenario.walk.enabled else measured["standing"]["max"])
     w_perp = cal.get("w_perp_max")
-    return (BUDGET_MARGIN * cal["max"], BUDGET_MARGIN * inst,
-            None if w_perp is None else BUDGET_MARGIN * w_perp)
-
-
-# feedback period of every calibration run [s]
-CALIBRATION_TAU = 0.01
-
-
-# the fastest walk each walking calibration covers [m/s]
-WALKING_SPEEDS = {"walking": 0.2, "walking_fast": 0.3}
+    return WBCBudget(BUDGET_MARGIN * cal["max"], BUDGET_MARGIN * inst,
+                     None if w_perp is None else BUDGET_MARGIN * w_perp,
+                     f"{scenario.robot}:{key}")

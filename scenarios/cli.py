@@ -13,6 +13,7 @@ import sys
 
 import numpy as np
 
+from controller.errors import BoundwalkError
 from controller.models import CoMModel, Gains, ModelError, closed_loop, jury_violations
 from controller.mrpi import tube_bounds, vertices
 from controller.optimal import optimal_gains
@@ -124,6 +125,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _add_run_commands(sub) -> None:
+    # imported here so that `boundwalk bounds` does not load MuJoCo and matplotlib
     from scenarios.commands import add_commands
     from scenarios.figures.report import add_commands as add_report
     from scenarios.figures.thesis import add_commands as add_figures
@@ -137,7 +139,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except (ModelError, ValueError, FileNotFoundError) as exc:
+    except (BoundwalkError, OSError) as exc:
         print(f"boundwalk: {exc}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # output piped into e.g. `head`: stop quietly

@@ -2,7 +2,11 @@
 
 A scenario declares every parameter and bound. Unknown keys, wrong types and out-of-range values are
 refused with a one-line :class:`ScenarioError` naming the field, the value and the valid range.
-The resolved scenario (defaults filled in) is written next to a run's logs as ``scenario.toml``.
+This is the only code that reads the file format: :func:`resolve` turns a raw table into the typed
+:class:`scenarios.spec.Scenario`, and :func:`dumps` writes one back (next to a run's logs as
+``scenario.toml``). Optional fields (``Field.optional``) resolve to None when absent or when a file
+gives the older sentinel for "none" (0 for omega, gamma and force_lag; a negative value for
+walk.stop_at and the certificate's budgets), so older scenario files keep working.
 """
 
 from __future__ import annotations
@@ -12,12 +16,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from controller.errors import BoundwalkError
+import robots
+from controller.models import MODELS
+from robots.config import GROUNDS
+from scenarios import spec
 from scenarios.sim.injection import PROFILES
-
-
-class ScenarioError(BoundwalkError):
-    """A scenario field with a wrong key, type or value."""
+from scenarios.spec import ScenarioError
 
 
 @dataclass(frozen=True)
@@ -30,13 +34,20 @@ class Field:
     hi: float | None = None
     choices: tuple[str, ...] | None = None
     doc: str = ""
+    # None when absent, and for the older files' sentinel: "zero" (a value <= 0) or "negative"
+    none_when: str = ""
+    length: int | None = None  # a list of exactly this many items (else any length)
 
     def check(self, path: str, value: Any) -> Any:
         if self.kind is list:
-            if not isinstance(value, list):
-                raise ScenarioError(f"{path}: expected a list of periods [s], got {value!r}")
+            if not isinstance(value, list) or (self.length and len(value) != self.length):
+                count = f"{self.length} " if self.length else ""
+                raise ScenarioError(f"{path}: expected a list of {count}numbers, got {value!r}")
             item = Field(float, 0.0, self.lo, self.hi)
-            return [item.check(f"{path}[{i}]", v) for i, v in enumerate(value)]
+            return tuple(item.check(f"{path}[{i}]", v) for i, v in enumerate(value))
+        if self.none_when and isinstance(value, int | float) and not isinstance(value, bool) \
+                and (value < 0.0 or (value == 0.0 and self.none_when == "zero")):
+            return None
         if self.kind is float and isinstance(value, int) and not isinstance(value, bool):
             value = float(value)
         if not isinstance(value, self.kind) or (self.kind is int and isinstance(value, bool)):
@@ -56,70 +67,85 @@ def _profile() -> Field:
     return Field(str, "uniform", choices=PROFILES, doc="disturbance profile")
 
 
-SCHEMA: dict[str, Any] = {
-    "name": Field(str, "unnamed", doc="scenario name"),
-    "description": Field(str, "", doc="one line shown by `boundwalk list`"),
-    "plant": Field(str, "mujoco", choices=("linear", "mujoco"), doc="exact LIP or MuJoCo robot"),
-    "robot": Field(str, "talos", choices=("talos", "g1"), doc="robot (sets omega)"),
-    "ground": Field(str, "stiff", choices=("stiff", "compliant"), doc="contact model"),
-    "model": Field(str, "pcc", choices=("pcc", "px", "pdxp"), doc="CoM model of the feedback"),
-    "omega": Field(float, 0.0, 0.0, 20.0, doc="1/s; 0 takes the robot's sqrt(g / c_z)"),
-    "gamma": Field(float, 0.0, 0.0, 1000.0, doc="1/s CoP lag (pdxp); 0 takes the ground's"),
-    "force_lag": Field(float, 0.0, 0.0, 1000.0,
-                       doc="1/s: the robot's force loop realises the cCoP through a first-order "
-                           "lag (eq. 3.4) of this rate; needs model pdxp; 0: none"),
-    "tau": Field(float, 0.01, 0.001, 0.3, doc="feedback period [s], a multiple of 1 ms"),
-    "sweep_tau": Field(list, [], 0.001, 0.3, doc="run once per period [s] (long-period)"),
-    "duration": Field(float, 10.0, 0.01, 600.0, doc="simulated time [s]"),
-    "seed": Field(int, 0, 0, 2**31 - 1, doc="random seed"),
-    "gains": {
-        "mode": Field(str, "optimal", choices=("optimal", "fixed"), doc="gain choice"),
-        "k": Field(float, 2.0, 0.0, 1e4, doc="fixed k"),
-        "lam": Field(float, 0.3, -1e3, 1e3, doc="fixed lam"),
-    },
-    "actuation": {
-        "peak": _peak("actuation error a^ on the cCoP command [m]"),
-        "profile": _profile(),
-        "period": Field(float, 1.0, 0.002, 100.0, doc="square-wave period [s]"),
-    },
-    "model_error": {
-        "peak": _peak("model error n^ [m]; force on the trunk = m omega^2 n^"),
-        "rate_peak": Field(float, 0.0, 0.0, 10.0, doc="peak of n^'s rate [m/s] (pdxp)"),
-        "profile": _profile(),
-        "period": Field(float, 1.0, 0.002, 100.0, doc="square-wave period [s]"),
-    },
-    "estimation": {
-        "c": _peak("CoM position estimation error [m]"),
-        "cdot": _peak("CoM velocity estimation error [m/s]", 2.0),
-        "xi": _peak("DCM estimation error [m]"),
-        "pc": _peak("cCoP estimation error [m] (pdxp)"),
-        "profile": _profile(),
-        "period": Field(float, 1.0, 0.002, 100.0, doc="square-wave period [s]"),
-    },
-    "delay": {"seconds": Field(float, 0.0, 0.0, 0.3, doc="sensing-to-actuation delay [s]")},
-    "worst_case": {
-        "target": Field(str, "pc", choices=("pc", "c", "cdot", "xi"), doc="row L of the WCS"),
-        "axis": Field(str, "x", choices=("x", "y", "both"), doc="axes driven by the WCS"),
-    },
-    "certificate": {
-        "wbc_budget": Field(float, -1.0, -1.0, 1.0,
-                            doc="WBC realisation budget added to u_peak [m]; -1: the robot's "
-                                "measured one (tools.calibrate)"),
-        "w_perp": Field(float, -1.0, -1.0, 1.0,
-                        doc="bound of the residual orthogonal to B [m]; -1: derived"),
-    },
-    "walk": {
-        "enabled": Field(bool, False, doc="walk (MPC) or stand"),
-        "speed": Field(float, 0.2, -0.5, 0.5, doc="commanded forward speed [m/s]"),
-        "steps": Field(int, 10, 0, 200, doc="footsteps to take"),
-        "stop_at": Field(float, -1.0, -1.0, 600.0, doc="emergency stop time [s]; < 0: none"),
-    },
-    "record": {
-        "rerun": Field(bool, True, doc="write recording.rrd"),
-        "meshes": Field(bool, True, doc="show the robot's meshes in Rerun"),
-        "pose_every": Field(int, 40, 1, 10000, doc="body poses every N ms (25 Hz default)"),
-    },
-}
+def _optional(doc: str, hi: float, lo: float = 0.0) -> Field:
+    return Field(float, None, lo, hi, doc=doc, none_when="zero")
+
+
+def _schema() -> dict[str, Any]:
+    return {
+        "name": Field(str, "unnamed", doc="scenario name"),
+        "description": Field(str, "", doc="one line shown by `boundwalk list`"),
+        "plant": Field(str, "mujoco", choices=("linear", "mujoco"), doc="exact LIP or MuJoCo"),
+        "robot": Field(str, "talos", choices=tuple(robots.available()), doc="robot (sets omega)"),
+        "ground": Field(str, "stiff", choices=tuple(GROUNDS), doc="contact model"),
+        "model": Field(str, "pcc", choices=MODELS, doc="CoM model of the feedback"),
+        "omega": _optional("1/s; absent or 0: the robot's sqrt(g / c_z)", 20.0),
+        "gamma": _optional("1/s CoP lag (pdxp); absent or 0: the ground's", 1000.0),
+        "force_lag": _optional("1/s: the robot's force loop realises the cCoP through a "
+                               "first-order lag (eq. 3.4) of this rate; needs model pdxp; "
+                               "absent or 0: none", 1000.0),
+        "tau": Field(float, 0.01, 0.001, 0.3, doc="feedback period [s], a multiple of 1 ms"),
+        "sweep_tau": Field(list, [], 0.001, 0.3, doc="run once per period [s] (long-period)"),
+        "duration": Field(float, 10.0, 0.01, 600.0, doc="simulated time [s]"),
+        "seed": Field(int, 0, 0, 2**31 - 1, doc="random seed"),
+        "gains": {
+            "mode": Field(str, "optimal", choices=("optimal", "fixed"), doc="gain choice"),
+            "k": Field(float, 2.0, 0.0, 1e4, doc="fixed k"),
+            "lam": Field(float, 0.3, -1e3, 1e3, doc="fixed lam"),
+        },
+        "actuation": {
+            "peak": _peak("actuation error a^ on the cCoP command [m]"),
+            "profile": _profile(),
+            "period": Field(float, 1.0, 0.002, 100.0, doc="square-wave period [s]"),
+        },
+        "model_error": {
+            "peak": _peak("model error n^ [m]; force on the trunk = m omega^2 n^"),
+            "rate_peak": Field(float, 0.0, 0.0, 10.0, doc="peak of n^'s rate [m/s] (pdxp)"),
+            "profile": _profile(),
+            "period": Field(float, 1.0, 0.002, 100.0, doc="square-wave period [s]"),
+        },
+        "estimation": {
+            "c": _peak("CoM position estimation error [m]"),
+            "cdot": _peak("CoM velocity estimation error [m/s]", 2.0),
+            "xi": _peak("DCM estimation error [m]"),
+            "pc": _peak("cCoP estimation error [m] (pdxp)"),
+            "profile": _profile(),
+            "period": Field(float, 1.0, 0.002, 100.0, doc="square-wave period [s]"),
+        },
+        "delay": {"seconds": Field(float, 0.0, 0.0, 0.3, doc="sensing-to-actuation delay [s]")},
+        "worst_case": {
+            "target": Field(str, "pc", choices=("pc", "c", "cdot", "xi"), doc="row L of the WCS"),
+            "axis": Field(str, "x", choices=("x", "y", "both"), doc="axes driven by the WCS"),
+        },
+        "certificate": {
+            "wbc_budget": Field(float, None, -1.0, 1.0, none_when="negative",
+                                doc="WBC realisation budget added to u_peak [m]; absent or < 0: "
+                                    "the robot's measured one (tools.calibrate)"),
+            "w_perp": Field(float, None, -1.0, 1.0, none_when="negative",
+                            doc="residual orthogonal to B [m]; absent or < 0: derived"),
+        },
+        "walk": {
+            "enabled": Field(bool, False, doc="walk (MPC) or stand"),
+            "speed": Field(float, 0.2, -0.5, 0.5, doc="commanded forward speed [m/s]"),
+            "steps": Field(int, 10, 0, 200, doc="footsteps to take"),
+            "stop_at": Field(float, None, -1.0, 600.0, none_when="negative",
+                             doc="emergency stop time [s]; absent or < 0: none"),
+            "t_mpc": Field(float, 0.1, 0.001, 1.0, doc="MPC period [s]; tau divides it"),
+            "t_single": Field(float, 0.8, 0.01, 10.0, doc="single support [s], k t_mpc"),
+            "t_double": Field(float, 0.1, 0.01, 10.0, doc="double support [s], k t_mpc"),
+            "t_start": Field(float, 0.5, 0.0, 60.0, doc="standing time before the first step [s]"),
+            "step_width": Field(list, [0.8, 1.6], 0.1, 5.0, length=2,
+                                doc="lateral foot distance range, multiples of the initial width"),
+        },
+        "record": {
+            "rerun": Field(bool, True, doc="write recording.rrd"),
+            "meshes": Field(bool, True, doc="show the robot's meshes in Rerun"),
+            "pose_every": Field(int, 40, 1, 10000, doc="body poses every N ms (25 Hz default)"),
+        },
+    }
+
+
+SCHEMA: dict[str, Any] = _schema()
 
 
 def _resolve(schema: dict[str, Any], raw: dict[str, Any], prefix: str) -> dict[str, Any]:
@@ -130,51 +156,77 @@ def _resolve(schema: dict[str, Any], raw: dict[str, Any], prefix: str) -> dict[s
             f"{prefix}{key}: unknown key; valid keys: {', '.join(sorted(schema))}"
         )
     out: dict[str, Any] = {}
-    for key, spec in schema.items():
+    for key, field in schema.items():
         path = f"{prefix}{key}"
-        if isinstance(spec, dict):
+        if isinstance(field, dict):
             sub = raw.get(key, {})
             if not isinstance(sub, dict):
                 raise ScenarioError(f"{path}: expected a table, got {sub!r}")
-            out[key] = _resolve(spec, sub, path + ".")
+            out[key] = _resolve(field, sub, path + ".")
+        elif key in raw:
+            out[key] = field.check(path, raw[key])
         else:
-            out[key] = spec.check(path, raw[key]) if key in raw else spec.default
+            out[key] = tuple(field.default) if field.kind is list else field.default
     return out
 
 
-def _check_consistency(cfg: dict[str, Any]) -> None:
-    for i, tau in enumerate([cfg["tau"], *cfg["sweep_tau"]]):
-        ticks = tau / 0.001
-        if abs(ticks - round(ticks)) > 1e-9:
-            name = "tau" if i == 0 else f"sweep_tau[{i - 1}]"
-            raise ScenarioError(f"{name}: {tau!r} must be a multiple of 0.001 s")
-    delay_ms = cfg["delay"]["seconds"] / 0.001
-    if abs(delay_ms - round(delay_ms)) > 1e-9:
+def _multiple(name: str, value: float, period: float, unit: str) -> None:
+    ratio = value / period
+    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+        raise ScenarioError(f"{name}: {value!r} must be a multiple of {unit}")
+
+
+def _check_periods(sc: spec.Scenario) -> None:
+    """tau (and every swept tau) a multiple of 1 ms dividing the MPC period; the delay in ms;
+    the support durations multiples of the MPC period (its contact schedule needs them)."""
+    taus = [("tau", sc.tau)] + [(f"sweep_tau[{i}]", t) for i, t in enumerate(sc.sweep_tau)]
+    for name, tau in taus:
+        _multiple(name, tau, 0.001, "0.001 s")
+        if sc.walk.enabled:
+            _multiple("walk.t_mpc", sc.walk.t_mpc, tau, f"{name} = {tau!r} s (tau divides the "
+                      "MPC period)")
+    if sc.delay.seconds > 0.0:
+        _multiple("delay.seconds", sc.delay.seconds, 0.001, "1 ms")
+    for name in ("t_single", "t_double"):
+        _multiple(f"walk.{name}", getattr(sc.walk, name), sc.walk.t_mpc,
+                  f"walk.t_mpc = {sc.walk.t_mpc!r} s")
+    low, high = sc.walk.step_width
+    if not low <= 1.0 <= high:
+        raise ScenarioError(f"walk.step_width: {[low, high]!r} must contain 1 (the initial width)")
+
+
+def _check_consistency(sc: spec.Scenario) -> None:
+    _check_periods(sc)
+    if sc.force_lag is not None and (sc.model != "pdxp" or sc.ground != "stiff"):
         raise ScenarioError(
-            f"delay.seconds: {cfg['delay']['seconds']!r} must be a multiple of 1 ms")
-    if cfg["plant"] == "linear" and cfg["omega"] == 0.0 and cfg["robot"] not in ("talos", "g1"):
-        raise ScenarioError("omega: the linear plant needs omega > 0 or a known robot")
-    if cfg["force_lag"] > 0.0 and (cfg["model"] != "pdxp" or cfg["ground"] != "stiff"):
-        raise ScenarioError(
-            f"force_lag: {cfg['force_lag']!r} needs model = \"pdxp\" and ground = \"stiff\" "
-            f"(got {cfg['model']!r}, {cfg['ground']!r})")
-    if cfg["plant"] == "mujoco" and cfg["model"] == "pdxp" and cfg["model_error"]["peak"] > 0.0:
+            f"force_lag: {sc.force_lag!r} needs model = \"pdxp\" and ground = \"stiff\" "
+            f"(got {sc.model!r}, {sc.ground!r})")
+    if sc.plant == "mujoco" and sc.model == "pdxp" and sc.model_error.peak > 0.0:
         # a per-tick force step makes the realised p_c (a state) jump: an unbounded n^' (3.19)
         raise ScenarioError(
-            f"model_error.peak: {cfg['model_error']['peak']!r} with model pdxp on MuJoCo is not "
+            f"model_error.peak: {sc.model_error.peak!r} with model pdxp on MuJoCo is not "
             "supported (the injected force steps each tick, so n^' is unbounded); valid: 0")
-    if cfg["gains"]["mode"] == "fixed" and cfg["gains"]["k"] <= 0.0:
-        raise ScenarioError(f"gains.k: {cfg['gains']['k']!r} must be > 0 with fixed gains")
+    if sc.gains.mode == "fixed" and sc.gains.k <= 0.0:
+        raise ScenarioError(f"gains.k: {sc.gains.k!r} must be > 0 with fixed gains")
 
 
-def resolve(raw: dict[str, Any]) -> dict[str, Any]:
-    """Check a raw scenario table against the schema; return it with every default filled in."""
-    cfg = _resolve(SCHEMA, raw, "")
-    _check_consistency(cfg)
-    return cfg
+_SECTIONS = {"gains": spec.GainSpec, "actuation": spec.SourceSpec,
+             "model_error": spec.ModelErrorSpec, "estimation": spec.EstimationSpec,
+             "delay": spec.DelaySpec, "worst_case": spec.WorstCaseSpec,
+             "certificate": spec.CertificateSpec, "walk": spec.WalkSpec,
+             "record": spec.RecordSpec}
 
 
-def load(path: str | Path) -> dict[str, Any]:
+def resolve(raw: dict[str, Any]) -> spec.Scenario:
+    """Check a raw scenario table against the schema; the typed scenario, defaults filled in."""
+    table = _resolve(SCHEMA, raw, "")
+    sections = {key: cls(**table.pop(key)) for key, cls in _SECTIONS.items()}
+    scenario = spec.Scenario(**table, **sections)
+    _check_consistency(scenario)
+    return scenario
+
+
+def load(path: str | Path) -> spec.Scenario:
     """Read and resolve a scenario TOML file."""
     path = Path(path)
     try:
@@ -187,7 +239,7 @@ def load(path: str | Path) -> dict[str, Any]:
 
 
 def _toml_value(value: Any) -> str:
-    if isinstance(value, list):
+    if isinstance(value, list | tuple):
         return "[" + ", ".join(_toml_value(v) for v in value) + "]"
     if isinstance(value, bool):
         return "true" if value else "false"
@@ -196,10 +248,11 @@ def _toml_value(value: Any) -> str:
     return repr(value)
 
 
-def dumps(cfg: dict[str, Any]) -> str:
-    """Serialise a resolved scenario as TOML (scalars first, then one table per section)."""
-    lines = [f"{k} = {_toml_value(v)}" for k, v in cfg.items() if not isinstance(v, dict)]
-    for key, sub in cfg.items():
+def dumps(scenario: spec.Scenario) -> str:
+    """Serialise a scenario as TOML (scalars first, then one table per section; None left out)."""
+    table = scenario.to_dict()
+    lines = [f"{k} = {_toml_value(v)}" for k, v in table.items() if not isinstance(v, dict)]
+    for key, sub in table.items():
         if isinstance(sub, dict):
             lines += ["", f"[{key}]"] + [f"{k} = {_toml_value(v)}" for k, v in sub.items()]
     return "\n".join(lines) + "\n"

@@ -9,9 +9,8 @@ from pathlib import Path
 import pytest
 
 import wbc
-from scenarios import schema
+from scenarios import catalog, schema
 from scenarios.cli import main as cli
-from scenarios.commands import available
 from scenarios.runlog.mcap import read_mcap
 from scenarios.runner import run
 from tools import source_table
@@ -22,9 +21,7 @@ RERUN = Path(sys.executable).parent / "rerun"
 @pytest.fixture(scope="module")
 def lip_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("lip") / "run"
-    cfg = schema.load(available()["lip-worst-case"])
-    cfg["duration"] = 5.0
-    summary = run(schema.resolve(cfg), out, quiet=True)
+    summary = run(catalog.load("lip-worst-case").override({"duration": 5.0}), out, quiet=True)
     return out, summary
 
 
@@ -154,7 +151,7 @@ def test_source_table_delay_cases_are_tight_on_the_linear_plant(label, tmp_path)
 
 def test_walking_budget_is_chosen_by_speed_and_refused_past_the_measured_range():
     """A walk uses the calibration measured at or above its speed; faster has no budget."""
-    from scenarios.budgets import BUDGET_MARGIN, WALKING_SPEEDS, wbc_budget
+    from scenarios.budgets import BUDGET_MARGIN, WALKING_SPEEDS, budget_for
     from tools.calibrate import CALIBRATIONS
 
     def cfg(speed):
@@ -164,8 +161,9 @@ def test_walking_budget_is_chosen_by_speed_and_refused_past_the_measured_range()
     assert set(WALKING_SPEEDS) <= set(CALIBRATIONS)
     budgets = wbc.budget("talos")["zoh_equivalent"]
     for speed, key in ((0.1, "walking"), (-0.2, "walking"), (0.25, "walking_fast")):
-        zoh, _, w_perp = wbc_budget(cfg(speed))
-        assert zoh == BUDGET_MARGIN * budgets[key]["max"]
-        assert w_perp == BUDGET_MARGIN * budgets[key]["w_perp_max"]
+        budget = budget_for(cfg(speed))
+        assert budget.zoh == BUDGET_MARGIN * budgets[key]["max"]
+        assert budget.w_perp == BUDGET_MARGIN * budgets[key]["w_perp_max"]
+        assert budget.provenance == f"talos:{key}"
     with pytest.raises(schema.ScenarioError, match=r"walk.speed: 0.35 .*<= 0.3"):
-        wbc_budget(cfg(0.35))
+        budget_for(cfg(0.35))

@@ -8,9 +8,8 @@ from pathlib import Path
 import pytest
 
 import robots
-from scenarios import schema
+from scenarios import catalog, schema
 from scenarios.cli import main as cli
-from scenarios.commands import available
 from scenarios.runlog.mcap import read_mcap
 from scenarios.runner import run
 
@@ -18,9 +17,8 @@ RERUN = Path(sys.executable).parent / "rerun"
 
 
 def short(name: str, duration: float, **overrides):
-    cfg = schema.load(available()[name])
-    cfg.update(duration=duration, **overrides)
-    return schema.resolve(cfg)
+    """A catalogue scenario shortened to ``duration`` [s], fields overridden (dotted keys)."""
+    return catalog.load(name).override({"duration": duration, **overrides})
 
 
 @pytest.fixture(scope="module")
@@ -71,8 +69,7 @@ def test_logs_read_back_with_foxglove_transforms(walk_run):
 
 def test_emergency_stop_comes_to_rest_inside_the_support(tmp_path):
     out = tmp_path / "estop"
-    summary = run(short("emergency-stop", 6.0, walk={"enabled": True, "speed": 0.2, "steps": 10,
-                                                    "stop_at": 2.3}), out, quiet=True)
+    summary = run(short("emergency-stop", 6.0, **{"walk.stop_at": 2.3}), out, quiet=True)
     assert summary["passed"] and not summary["fell"]
     assert 1 <= summary["steps"] <= 3
     assert summary["at_rest"]["dcm_in_support"]
@@ -97,7 +94,7 @@ def test_compliant_ground_stands_certified_with_a_non_trivial_bound(tmp_path):
     assert summary["variables"]["pc_x"]["bound"] < half_width
     assert cli(["check", str(out)]) == 0
     with pytest.raises(schema.ScenarioError, match=r"walk\.enabled: no measured WBC budget"):
-        run(short("compliant-ground", 1.0, walk={"enabled": True}), tmp_path / "w", quiet=True)
+        run(short("compliant-ground", 1.0, **{"walk.enabled": True}), tmp_path / "w", quiet=True)
 
 
 def test_a_run_that_dies_keeps_a_readable_log(tmp_path, monkeypatch):

@@ -35,13 +35,16 @@ import numpy as np
 
 from controller.certificate import check_axis
 from scenarios import schema
-from scenarios.budgets import CALIBRATION_TAU
-from scenarios.runlog.mcap import read_mcap
+from scenarios.budgets import CALIBRATION_TAU, WBCBudget
+from scenarios.check import certificate_of
+from scenarios.runlog import ticks
+from scenarios.runlog.ticks import axis_arrays, read_feedback
 from scenarios.runner import run
+from scenarios.spec import AXES
 
 # the calibrations run with no WBC budget of their own (so they do not assume what they measure);
 # the instantaneous standing error bounds the within-period variation meanwhile
-NO_BUDGET = (0.0, 0.005, None)
+NO_BUDGET = WBCBudget(0.0, 0.005, None, "calibration run: no budget of its own")
 
 CALIBRATIONS = {
     "standing": {"duration": 5.0, "actuation": {"peak": 0.02, "profile": "random-extreme"}},
@@ -68,18 +71,14 @@ CALIBRATIONS = {
 
 def zoh_error(run_dir: Path) -> np.ndarray:
     """|u - (u_cmd + a^ - n^)| per tick and axis [m] of a logged run, shape (N, 2)."""
-    msgs, _ = read_mcap(run_dir / "data.mcap", ["/feedback"])
-    fb = msgs["/feedback"]
-    return np.array([[abs(m[a]["u"] - (m[a]["u_cmd"] + m[a]["injected"]["a"]
-                                       - m[a]["injected"]["n"])) for a in "xy"] for m in fb])
+    return ticks.zoh_error(read_feedback(run_dir)[0])
 
 
 def w_perp_max(run_dir: Path) -> float:
     """Largest component of the residual orthogonal to B over the run's ticks and axes."""
-    from scenarios.commands import axis_arrays, certificate_of
-
     cert, fb = certificate_of(run_dir)
-    checks = [check_axis(cert, *axis_arrays(fb, a, cert)) for a in "xy"]
+    a, b = cert.model.discretise(cert.tau)
+    checks = [check_axis(cert, *axis_arrays(fb, axis, a, b)) for axis in AXES]
     return max(float(np.abs(c.w_perp).max()) for c in checks)
 
 

@@ -22,8 +22,9 @@ import numpy as np
 
 from controller.errors import BoundwalkError
 from controller.models import CoMModel
-from scenarios import schema as scenario_config
-from scenarios.runlog.mcap import read_mcap
+from scenarios import schema
+from scenarios.runlog.ticks import read_feedback
+from scenarios.spec import AXES
 
 
 class GammaFitError(BoundwalkError):
@@ -58,19 +59,18 @@ class GammaFit:
 
 def load_run(run_dir: Path) -> LoggedRun:
     """The arrays of a logged run; GammaFitError if it is not a Pd->XP run with feedback ticks."""
-    cfg = scenario_config.load(run_dir / "scenario.toml")
-    if cfg["model"] != "pdxp":
-        raise GammaFitError(f"{run_dir}: model is {cfg['model']!r}; the fit needs a \"pdxp\" log "
-                            "(its state holds the realised cCoP)")
-    fb = read_mcap(run_dir / "data.mcap", ["/feedback"])[0].get("/feedback", [])
-    if not fb:
+    scenario = schema.load(run_dir / "scenario.toml")
+    if scenario.model != "pdxp":
+        raise GammaFitError(f"{run_dir}: model is {scenario.model!r}; the fit needs a \"pdxp\" "
+                            "log (its state holds the realised cCoP)")
+    ticks, _ = read_feedback(run_dir)
+    if not ticks:
         raise GammaFitError(f"{run_dir / 'data.mcap'}: no /feedback messages")
-    axes = "xy"
-    x = np.array([[m[a]["x"] for a in axes] for m in fb])
-    x_next = np.array([[m[a]["x_next"] for a in axes] for m in fb])
-    asked = np.array([[m[a]["u_cmd"] + m[a]["injected"]["a"] - m[a]["injected"]["n"]
-                       for a in axes] for m in fb])
-    return LoggedRun(x, x_next, asked, float(cfg["omega"]), float(cfg["tau"]))
+    rows = [[t.axes[a] for a in AXES] for t in ticks]
+    x = np.array([[r.x for r in row] for row in rows])
+    x_next = np.array([[r.x_next for r in row] for row in rows])
+    asked = np.array([[r.u_cmd + r.injected.a - r.injected.n for r in row] for row in rows])
+    return LoggedRun(x, x_next, asked, float(scenario.omega), scenario.tau)
 
 
 def realisation_error(run: LoggedRun, gamma: float) -> np.ndarray:
@@ -99,7 +99,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         runs = [load_run(r) for r in args.runs]
-    except (GammaFitError, FileNotFoundError, scenario_config.ScenarioError) as exc:
+    except (GammaFitError, FileNotFoundError, schema.ScenarioError) as exc:
         print(f"gamma_fit: {exc}", file=sys.stderr)
         return 2
     result = fit(runs, np.geomspace(args.gamma_min, args.gamma_max, args.points))

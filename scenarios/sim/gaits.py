@@ -19,6 +19,7 @@ from controller.walking.mpc import (
     MPCConfig,
     RobustWalkingMPC,
 )
+from scenarios.spec import WalkSpec
 from wbc import SwingTarget, swing_trajectory
 
 SIDES = ("left", "right")
@@ -106,19 +107,20 @@ class WalkingGait:
 
     walking = True
 
-    def __init__(self, cert: Certificate, sources: SourceBounds, robot, speed: float, steps: int,
-                 t_mpc: float = 0.1):
+    def __init__(self, cert: Certificate, sources: SourceBounds, robot, walk: WalkSpec):
         feet = {s: sole_centre(robot, s)[:2] for s in SIDES}
         width = float(feet["left"][1] - feet["right"][1])
         hx, hy = robot.sole_rectangles["left"].half_size
-        self.config = MPCConfig(t_mpc=t_mpc, t_single=0.8, t_double=0.1, t_start=0.5,
+        low, high = walk.step_width
+        self.config = MPCConfig(t_mpc=walk.t_mpc, t_single=walk.t_single,
+                                t_double=walk.t_double, t_start=walk.t_start,
                                 foot_size=(2 * hx, 2 * hy), nominal_width=width,
-                                step_width=(0.8 * width, 1.6 * width), v_cmd=(speed, 0.0))
+                                step_width=(low * width, high * width), v_cmd=(walk.speed, 0.0))
         tight = tightening(cert, sources)
         self.mpc = RobustWalkingMPC(cert.model, cert.tau, cert.gains, self.config, tight, tight,
                                     initial_feet=feet)
         self.offset = {s: np.array([*robot.sole_rectangles[s].centre, 0.0]) for s in SIDES}
-        self.max_steps = steps
+        self.max_steps = walk.steps
         self.plan = None
         self.lift_off: dict[str, np.ndarray] = {}
         self.lifts = 0  # swings started

@@ -22,11 +22,13 @@ import robots
 from controller.feedback import SmithFeedback
 from scenarios.progress import Progress
 from scenarios.runlog.mcap import McapLog
+from scenarios.runlog.summary import write_summary
+from scenarios.runlog.ticks import AxisTick, FeedbackTick, Injection
 from scenarios.sim.gaits import StandingGait, WalkingGait, sole_centre
+from scenarios.spec import AXES
 from wbc import WBCCommand, WholeBodyController
 from wbc.measure import realised_ccop, soles_only, true_com
 
-AXES = ("x", "y")
 FALL_HEIGHT_RATIO = 0.7  # base below 70 % of its standing height: fallen
 SETTLE_S = 0.5  # s: after a reset the soles are not yet pressed into the floor
 FALL_CHECK_EVERY = 10  # ms between fall checks (base height, contacts other than the soles)
@@ -74,17 +76,17 @@ class MujocoRun:
     """One MuJoCo run: robot, WBC, feedback per axis, gait; :func:`run_mujoco` drives it."""
 
     def __init__(self, ctx, mcap: McapLog, progress: Progress):
-        cfg = ctx.cfg
+        sc = ctx.scenario
         self.ctx, self.mcap, self.progress = ctx, mcap, progress
-        self.robot = robots.load(cfg["robot"], ground=cfg["ground"])
+        self.robot = robots.load(sc.robot, ground=sc.ground)
         self.robot.reset()
         self.wbc = WholeBodyController(self.robot)
         self.h = float(self.robot.mj_model.opt.timestep)
-        self.tau_ticks = round(cfg["tau"] / self.h)
+        self.tau_ticks = round(sc.tau / self.h)
         self.delay_ticks = round(ctx.sources.delay / self.h)
         self.model = ctx.model
-        self.a_mat, self.b_vec = self.model.discretise(cfg["tau"])
-        self.feedback = [SmithFeedback(self.model, ctx.cert.gains, cfg["tau"], ctx.sources.delay)
+        self.a_mat, self.b_vec = self.model.discretise(sc.tau)
+        self.feedback = [SmithFeedback(self.model, ctx.cert.gains, sc.tau, ctx.sources.delay)
                          for _ in AXES]
         self.force_per_m = self.robot.mass * self.model.omega**2  # N per metre of n^ (3.17)
         self.base_body = self._base_body()
@@ -97,8 +99,8 @@ class MujocoRun:
             fb.reset(float(pc))  # the settle held the cCoP there: the inputs before t = 0
         # a slow force loop (eq. 3.4): the WBC is handed p_c filtered at rate force_lag [1/s],
         # integrated exactly over each 1 ms step with the command held
-        lag = cfg["force_lag"]
-        self.force_alpha = 1.0 - np.exp(-lag * self.h) if lag > 0.0 else 0.0
+        lag = sc.force_lag
+        self.force_alpha = 1.0 - np.exp(-lag * self.h) if lag is not None else 0.0
         self.p_force = c[:2].copy()
         state = self.states()
         # true states sensed delay_ticks before each feedback tick, by the tick's step index
@@ -109,10 +111,9 @@ class MujocoRun:
         self.logs = [AxisLog() for _ in AXES]
 
     def _gait(self, state):
-        walk = self.ctx.cfg["walk"]
-        if walk["enabled"]:
-            return WalkingGait(self.ctx.cert, self.ctx.sources, self.robot, walk["speed"],
-                               walk["steps"])
+        walk = self.ctx.scenario.walk
+        if walk.enabled:
+            return WalkingGait(self.ctx.cert, self.ctx.sources, self.robot, walk)
         return StandingGait(self.ctx.cert, state)
 
     def _base_body(self) -> int:
@@ -220,8 +221,6 @@ def _shares(stats: _Stats, wall: float) -> dict[str, float]:
 
 def run_mujoco(ctx, out: Path, mcap: McapLog, progress: Progress) -> dict:
     """Run ``ctx`` on MuJoCo; stream /feedback, /wbc, /tf, /supports; return the summary."""
-    from scenarios.runlog.summary import write_summary
-
     sim = MujocoRun(ctx, mcap, progress)
     stats = _Stats(ctx.n_ticks * sim.tau_ticks)
     error = ""
@@ -236,8 +235,8 @@ def run_mujoco(ctx, out: Path, mcap: McapLog, progress: Progress) -> dict:
 def _loop(sim: MujocoRun, stats: _Stats) -> None:
     ctx = sim.ctx
     n_steps = ctx.n_ticks * sim.tau_ticks
-    stop_at = ctx.cfg["walk"]["stop_at"]
-    pose_every = ctx.cfg["record"]["pose_every"]
+    stop_at = ctx.scenario.walk.stop_at
+    pose_every = ctx.scenario.record.pose_every
     wbc_log = WbcLog()
     try:
         _steps(sim, stats, wbc_log, n_steps, stop_at, pose_every)
@@ -263,7 +262,7 @@ def _steps(sim: MujocoRun, stats: _Stats, wbc_log: WbcLog, n_steps: int, stop_at
                                        "cause": plan.cause or "", "solve_us": plan.solve_us},
                            raw=True)
             _log_supports(sim, t)
-        if stop_at >= 0 and abs(t - stop_at) < 0.5 * sim.h:
+        if stop_at is not None and abs(t - stop_at) < 0.5 * sim.h:
             sim.gait.stop(t)
         if k % sim.tau_ticks == 0:
             i = k // sim.tau_ticks
@@ -381,14 +380,15 @@ def _command(sim: MujocoRun, i: int, t: float, sensed_all: list[np.ndarray]
 
 
 def _write_feedback(sim: MujocoRun, i: int) -> None:
-    msg = {"tick": i, "t": i * sim.ctx.cfg["tau"]}
+    axes = {}
     for j, a in enumerate(AXES):
         inj, lg = sim.ctx.injected[a], sim.logs[j]
-        msg[a] = {"x": lg.x[i], "x_ref": lg.x_ref[i], "x_next": lg.x[i + 1],
-                  "x_ref_next": lg.x_ref_next[i], "u_cmd": lg.u_cmd[i], "u": lg.u[i],
-                  "u_ref": lg.u_ref[i], "pc_realised": sim.pc_last[j],
-                  "injected": {"a": inj["a"][i], "n": inj["n"][i], "est": inj["est"][i]}}
-    sim.mcap.write("/feedback", i * sim.ctx.cfg["tau"], msg)
+        axes[a] = AxisTick(lg.x[i], lg.x_ref[i], lg.x[i + 1], lg.x_ref_next[i], lg.u_cmd[i],
+                           lg.u[i], lg.u_ref[i], Injection(inj["a"][i], inj["n"][i],
+                                                           inj["est"][i]),
+                           pc_realised=sim.pc_last[j])
+    tick = FeedbackTick(i, i * sim.ctx.tau, axes)
+    sim.mcap.write("/feedback", tick.t, tick.to_message(), raw=True)
 
 
 def _log_poses(sim: MujocoRun, t: float) -> None:
