@@ -15,11 +15,14 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+import robots
 from controller.certificate import Certificate
+from scenarios import schema
 from scenarios.runlog.mcap import read_mcap
+from scenarios.runlog.ticks import FEEDBACK_TOPIC, FeedbackTick
+from scenarios.spec import AXES, Scenario
 
 TIMELINE = "sim_time"
-AXES = ("x", "y")
 
 
 def _series(rec: rr.RecordingStream, path: str, times: np.ndarray, values: np.ndarray) -> None:
@@ -27,16 +30,17 @@ def _series(rec: rr.RecordingStream, path: str, times: np.ndarray, values: np.nd
                      columns=rr.Scalars.columns(scalars=values))
 
 
-def _log_errors(rec: rr.RecordingStream, fb: list[dict], cert: dict, scenario: dict) -> list[str]:
-    times = np.array([m["t"] for m in fb])
-    rows = Certificate.rows_for(scenario["model"], scenario["omega"])
-    input_key = "pc_des" if scenario["model"] == "pdxp" else "pc"
+def _log_errors(rec: rr.RecordingStream, ticks: list[FeedbackTick], cert: dict,
+                scenario: Scenario) -> list[str]:
+    times = np.array([t.t for t in ticks])
+    rows = Certificate.rows_for(scenario.model, scenario.omega)
+    input_key = "pc_des" if scenario.model == "pdxp" else "pc"
     names = []
     for axis in AXES:
-        x = np.array([m[axis]["x"] for m in fb])
-        x_ref = np.array([m[axis]["x_ref"] for m in fb])
+        x = np.array([t.axes[axis].x for t in ticks])
+        x_ref = np.array([t.axes[axis].x_ref for t in ticks])
         errors = {k: (x - x_ref) @ np.array(r) for k, r in rows.items()}
-        errors[input_key] = np.array([m[axis]["u"] - m[axis]["u_ref"] for m in fb])
+        errors[input_key] = np.array([t.axes[axis].u - t.axes[axis].u_ref for t in ticks])
         for key, err in errors.items():
             base = f"errors/{key}_{axis}"
             bound = cert["bounds"][key]
@@ -56,17 +60,17 @@ def _dcm(model: str, omega: float, x: list[float]) -> float:
     return x[0] + x[1] / omega if model == "pcc" else x[0]
 
 
-def _log_points(rec: rr.RecordingStream, fb: list[dict], scenario: dict) -> None:
+def _log_points(rec: rr.RecordingStream, ticks: list[FeedbackTick], scenario: Scenario) -> None:
     """CoM (pcc), DCM and the commanded and realised cCoP, projected on the ground (top view)."""
-    times = np.array([m["t"] for m in fb])
-    model, omega = scenario["model"], scenario["omega"]
-    series = [("dcm", lambda m, a: _dcm(model, omega, m[a]["x"]), [200, 60, 200]),
-              ("ccop_commanded", lambda m, a: m[a]["u_cmd"], [240, 160, 30]),
-              ("ccop_realised", lambda m, a: m[a]["u"], [30, 180, 60])]
+    times = np.array([t.t for t in ticks])
+    model, omega = scenario.model, scenario.omega
+    series = [("dcm", lambda r: _dcm(model, omega, r.x), [200, 60, 200]),
+              ("ccop_commanded", lambda r: r.u_cmd, [240, 160, 30]),
+              ("ccop_realised", lambda r: r.u, [30, 180, 60])]
     if model == "pcc":
-        series.insert(0, ("com", lambda m, a: m[a]["x"][0], [40, 120, 220]))
+        series.insert(0, ("com", lambda r: r.x[0], [40, 120, 220]))
     for label, getter, color in series:
-        pts = np.array([[getter(m, "x"), getter(m, "y"), 0.0] for m in fb])
+        pts = np.array([[getter(t.axes["x"]), getter(t.axes["y"]), 0.0] for t in ticks])
         rec.send_columns(f"world/{label}", indexes=[rr.TimeColumn(TIMELINE, duration=times)],
                          columns=rr.Points3D.columns(positions=pts))
         rec.log(f"world/{label}", rr.Points3D.from_fields(colors=[color], radii=0.01), static=True)
@@ -84,8 +88,6 @@ def _log_footsteps(rec: rr.RecordingStream, msgs: dict) -> None:
 
 def _log_meshes(rec: rr.RecordingStream, robot_name: str) -> None:
     """Each visual mesh once (static), in its body's frame at its compiled geom pose."""
-    import robots
-
     robot = robots.load(robot_name)
     m = robot.mj_model
     for v in robot.visual_meshes:
@@ -100,10 +102,10 @@ def _log_meshes(rec: rr.RecordingStream, robot_name: str) -> None:
                                 albedo_factor=[0.75, 0.75, 0.8]), static=True)
 
 
-def _log_robot(rec: rr.RecordingStream, msgs: dict, scenario: dict) -> None:
+def _log_robot(rec: rr.RecordingStream, msgs: dict, scenario: Scenario) -> None:
     """Meshes (static, per body) and their moving frames from the /tf FrameTransforms."""
     if msgs.get("/tf"):
-        _log_meshes(rec, scenario["robot"])
+        _log_meshes(rec, scenario.robot)
     by_body: dict[str, list] = {}
     for tf in msgs.get("/tf", []):
         t = tf["timestamp"]["sec"] + 1e-9 * tf["timestamp"]["nsec"]
@@ -139,18 +141,16 @@ def blueprint(error_paths: list[str]) -> rrb.Blueprint:
 
 def write_rrd(run_dir: Path) -> Path:
     """Write ``run_dir/recording.rrd`` from ``run_dir/data.mcap`` and ``scenario.toml``."""
-    import tomllib
-
-    scenario = tomllib.loads((run_dir / "scenario.toml").read_text())
+    scenario = schema.load(run_dir / "scenario.toml")
     msgs, _note = read_mcap(run_dir / "data.mcap")
     out = run_dir / "recording.rrd"
     rec = rr.RecordingStream("boundwalk", recording_id=run_dir.name)
     rec.save(str(out))
     cert = msgs["/certificate"][0]
-    fb = msgs.get("/feedback", [])
-    if fb:
-        paths = _log_errors(rec, fb, cert, scenario)
-        _log_points(rec, fb, scenario)
+    ticks = [FeedbackTick.from_message(m) for m in msgs.get(FEEDBACK_TOPIC, [])]
+    if ticks:
+        paths = _log_errors(rec, ticks, cert, scenario)
+        _log_points(rec, ticks, scenario)
         rec.send_blueprint(blueprint(paths))
     _log_robot(rec, msgs, scenario)
     _log_footsteps(rec, msgs)

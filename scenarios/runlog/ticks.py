@@ -19,9 +19,9 @@ import numpy as np
 from scenarios.runlog.mcap import jsonable, read_mcap
 from scenarios.spec import AXES
 
-__all__ = ["AxisTick", "FeedbackTick", "Injection", "axis_arrays", "read_feedback"]
+__all__ = ["FEEDBACK_TOPIC", "AxisTick", "FeedbackTick", "Injection", "axis_arrays", "read_feedback"]
 
-TOPIC = "/feedback"
+FEEDBACK_TOPIC = "/feedback"
 
 
 @dataclass(frozen=True)
@@ -95,8 +95,8 @@ class FeedbackTick:
 
 def read_feedback(run_dir: Path) -> tuple[list[FeedbackTick], str]:
     """Every feedback tick of a run's data.mcap, and ``""`` or where the file ended early."""
-    msgs, note = read_mcap(Path(run_dir) / "data.mcap", [TOPIC])
-    return [FeedbackTick.from_message(m) for m in msgs.get(TOPIC, [])], note
+    msgs, note = read_mcap(Path(run_dir) / "data.mcap", [FEEDBACK_TOPIC])
+    return [FeedbackTick.from_message(m) for m in msgs.get(FEEDBACK_TOPIC, [])], note
 
 
 def axis_arrays(ticks: list[FeedbackTick], axis: str, a: np.ndarray, b: np.ndarray
