@@ -19,7 +19,8 @@ import numpy as np
 from scenarios.runlog.mcap import jsonable, read_mcap
 from scenarios.spec import AXES
 
-__all__ = ["FEEDBACK_TOPIC", "AxisTick", "FeedbackTick", "Injection", "axis_arrays", "read_feedback"]
+__all__ = ["FEEDBACK_TOPIC", "AxisTick", "FeedbackTick", "Injection", "axis_arrays",
+           "read_feedback", "zoh_error"]
 
 FEEDBACK_TOPIC = "/feedback"
 
