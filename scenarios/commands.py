@@ -10,7 +10,7 @@ import tomllib
 from pathlib import Path
 
 import robots
-from scenarios import catalog
+from scenarios import catalog, schema
 from scenarios.check import IncompleteLogError, check, print_table
 from scenarios.runner import run, sweep_dir
 
@@ -22,8 +22,8 @@ def run_scenario(name_or_path: str, out: str | None, quiet: bool, overrides: dic
 
     ``overrides``: field -> value (dotted for a section); None values are ignored.
     """
-    scenario = catalog.load(name_or_path).override(
-        {k: v for k, v in overrides.items() if v is not None})
+    changes = {k: v for k, v in overrides.items() if v is not None}
+    scenario = schema.override(catalog.load(name_or_path), changes)
     stamp = time.strftime("%Y%m%d-%H%M%S")
     out_dir = Path(out) if out else Path("logs") / f"{scenario.name}-{stamp}"
     summary = run(scenario, out_dir, quiet=quiet)

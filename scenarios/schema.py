@@ -226,6 +226,22 @@ def resolve(raw: dict[str, Any]) -> spec.Scenario:
     return scenario
 
 
+def override(scenario: spec.Scenario, changes: dict[str, Any]) -> spec.Scenario:
+    """A copy of ``scenario`` with fields changed, checked like a file's fields.
+
+    ``changes`` maps a field, dotted for a section (``"duration"``, ``"walk.speed"``), to its
+    new value; a bad one raises ``ScenarioError`` naming it and its valid range.
+    """
+    table = scenario.to_dict()
+    for key, value in changes.items():
+        *sections, leaf = key.split(".")
+        node = table
+        for section in sections:
+            node = node.setdefault(section, {})
+        node[leaf] = list(value) if isinstance(value, tuple) else value
+    return resolve(table)
+
+
 def load(path: str | Path) -> spec.Scenario:
     """Read and resolve a scenario TOML file."""
     path = Path(path)

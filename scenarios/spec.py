@@ -176,25 +176,9 @@ class Scenario:
         """The scenario as a TOML-shaped table (None fields left out, tuples as lists)."""
         return _to_table(self)
 
-    def override(self, changes: dict[str, Any]) -> Scenario:
-        """A copy with fields changed, checked by the schema like a file's fields.
-
-        ``changes`` maps a field, dotted for a section (``"duration"``, ``"walk.speed"``), to its
-        new value; a bad one raises ``ScenarioError`` naming it and its valid range.
-        """
-        from scenarios.schema import resolve
-
-        table = self.to_dict()
-        for key, value in changes.items():
-            *sections, leaf = key.split(".")
-            node = table
-            for section in sections:
-                node = node.setdefault(section, {})
-            node[leaf] = list(value) if isinstance(value, tuple) else value
-        return resolve(table)
-
     def replace(self, **changes: Any) -> Scenario:
-        """A copy with top-level fields replaced as they are (no check; see :meth:`override`)."""
+        """A copy with top-level fields replaced as they are (no check; ``schema.override``
+        checks)."""
         return dataclasses.replace(self, **changes)
 
 

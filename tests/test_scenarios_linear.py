@@ -21,7 +21,8 @@ RERUN = Path(sys.executable).parent / "rerun"
 @pytest.fixture(scope="module")
 def lip_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("lip") / "run"
-    summary = run(catalog.load("lip-worst-case").override({"duration": 5.0}), out, quiet=True)
+    lip = schema.override(catalog.load("lip-worst-case"), {"duration": 5.0})
+    summary = run(lip, out, quiet=True)
     return out, summary
 
 

@@ -18,7 +18,7 @@ RERUN = Path(sys.executable).parent / "rerun"
 
 def short(name: str, duration: float, **overrides):
     """A catalogue scenario shortened to ``duration`` [s], fields overridden (dotted keys)."""
-    return catalog.load(name).override({"duration": duration, **overrides})
+    return schema.override(catalog.load(name), {"duration": duration, **overrides})
 
 
 @pytest.fixture(scope="module")
