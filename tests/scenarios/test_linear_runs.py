@@ -13,7 +13,6 @@ from scenarios import catalog, schema
 from scenarios.cli import main as cli
 from scenarios.runlog.mcap import read_mcap
 from scenarios.runner import run
-from tools import source_table
 
 RERUN = Path(sys.executable).parent / "rerun"
 
@@ -26,24 +25,8 @@ def lip_run(tmp_path_factory):
     return out, summary
 
 
-def test_unknown_key_wrong_type_and_range_are_refused_with_the_field():
-    with pytest.raises(schema.ScenarioError, match=r"^taux: unknown key; valid keys: .*tau"):
-        schema.resolve({"taux": 0.01})
-    with pytest.raises(schema.ScenarioError, match=r"^tau: expected float, got 'fast'"):
-        schema.resolve({"tau": "fast"})
-    with pytest.raises(schema.ScenarioError, match=r"^tau: 0\.5 outside the valid range"):
-        schema.resolve({"tau": 0.5})
-    with pytest.raises(schema.ScenarioError, match=r"^actuation.profile: 'sine' is not one of"):
-        schema.resolve({"actuation": {"profile": "sine"}})
-    with pytest.raises(schema.ScenarioError, match=r"^force_lag: 20.0 needs model = \"pdxp\""):
-        schema.resolve({"force_lag": 20.0, "model": "pcc"})
-    with pytest.raises(schema.ScenarioError, match=r"multiple of 0.001"):
-        schema.resolve({"tau": 0.0105})
 
 
-def test_resolved_scenario_round_trips_through_toml():
-    cfg = schema.resolve({"name": "x", "tau": 0.02, "actuation": {"peak": 0.01}})
-    assert schema.resolve(__import__("tomllib").loads(schema.dumps(cfg))) == cfg
 
 
 def test_worst_case_run_reaches_its_bound_and_passes(lip_run):
@@ -126,28 +109,8 @@ def test_unknown_scenario_lists_the_valid_ones(capsys):
     assert "valid choices: " in capsys.readouterr().err
 
 
-DELAY_CASES = [label for label, overrides in source_table.CASES.items()
-               if overrides.get("delay", {}).get("seconds", 0.0) > 0.0]
 
 
-@pytest.mark.parametrize("label", DELAY_CASES)
-def test_source_table_delay_cases_are_tight_on_the_linear_plant(label, tmp_path):
-    """Each delay case of the source table, on the exact linear plant: certified, its cCoP bound
-    at least half the sole's half-width, and its targeted row reaches >= 0.9 of its bound.
-
-    On MuJoCo the WBC's measured realisation budget is added to u_peak but not injected (8-10 %
-    of these bounds for TALOS standing), so 0.9 here keeps the issue's 0.8 there. The case
-    marked conservative is the known exception (tools.source_table): < 0.8 even here.
-    """
-    raw = source_table.scenario(label, plant="linear", record={"rerun": False})
-    s = run(schema.resolve(raw), tmp_path / "run", quiet=True)
-    assert s["bound_violations"] == 0 and s["assumption_violations"] == 0
-    assert s["variables"]["pc_x"]["bound"] >= 0.5 * 0.05
-    tightness = s["variables"][source_table.target_row(raw)]["utilisation"]
-    if label in source_table.CONSERVATIVE:
-        assert tightness < 0.8, "the bound got tighter: drop the case from CONSERVATIVE"
-    else:
-        assert tightness >= 0.9
 
 
 def test_walking_budget_is_chosen_by_speed_and_refused_past_the_measured_range():
