@@ -14,6 +14,7 @@ from scenarios.runlog.mcap import read_mcap
 from scenarios.runner import run
 
 RERUN = Path(sys.executable).parent / "rerun"
+pytestmark = pytest.mark.slow  # MuJoCo closed loops
 
 
 def short(name: str, duration: float, **overrides):
