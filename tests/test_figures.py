@@ -12,9 +12,10 @@ from controller.mrpi import ratio, vertices
 from controller.optimal import optimal_gains
 from controller.regions import pcc_caption_vertices, pdxp_caption_ranges, stable_region
 from controller.uncertainty import SourceBounds
+from scenarios.figures import compute
 from scenarios.figures import thesis as figures
 
-OMEGA = figures.DEFAULT_OMEGA
+OMEGA = compute.DEFAULT_OMEGA
 
 
 @pytest.fixture(scope="module")
@@ -121,9 +122,9 @@ def test_mrpi_vertices_lie_in_the_rakovic_outer_approximation(figs):
         outer = _arr(p["rakovic"]["vertices"])
         verts = _arr(p["mrpi_vertices"])
         tol = 1e-9 * np.abs(verts).max()
-        assert np.all(figures.in_polygon(verts, outer, tol))
+        assert np.all(compute.in_polygon(verts, outer, tol))
         for c in p["chains"]:
-            assert figures.in_polygon(_arr(c["partial_sums"]), outer, tol).all()
+            assert compute.in_polygon(_arr(c["partial_sums"]), outer, tol).all()
         # and it is an epsilon-approximation: every outer vertex is within eps (inf-norm) of Z
         eps = p["rakovic"]["eps"]
         d = np.array([[np.cos(t), np.sin(t)] for t in np.linspace(0, 2 * np.pi, 73)])
@@ -176,9 +177,9 @@ def test_pole_lines_are_the_gains_of_a_given_pole(figs):
     assert drawn >= 19
 
 
-LEVEL_PANELS = [("5.4", None, None), ("5.5", None, figures.MAP_SOURCES),
+LEVEL_PANELS = [("5.4", None, None), ("5.5", None, compute.MAP_SOURCES),
                 ("5.11", "soft", None), ("5.11", "stiff", None),
-                ("5.12", "soft", figures.PDXP_SOURCES), ("5.12", "stiff", figures.PDXP_SOURCES)]
+                ("5.12", "soft", compute.PDXP_SOURCES), ("5.12", "stiff", compute.PDXP_SOURCES)]
 
 
 @pytest.mark.parametrize("number,panel,sources", LEVEL_PANELS)
@@ -211,20 +212,20 @@ def test_bound_versus_period_flat_for_estimation_up_to_200ms(figs):
     tau = _arr(d["tau"])
     assert tau.min() == pytest.approx(0.001) and tau.max() == pytest.approx(0.3)
     est = _arr(d["curves"]["estimation"]["bound"])
-    peak = figures.PERIOD_SOURCES["estimation"]["est_peak"]["c"]
+    peak = compute.PERIOD_SOURCES["estimation"]["est_peak"]["c"]
     upto = tau <= 0.2 + 1e-12
     np.testing.assert_allclose(est[upto], (1 + np.sqrt(2)) ** 2 * peak, rtol=1e-6)
     act = _arr(d["curves"]["actuation"]["bound"])
     assert np.all(np.diff(act) > 0)
-    assert act[0] == pytest.approx(2 * figures.PERIOD_SOURCES["actuation"]["a_peak"], rel=1e-2)
+    assert act[0] == pytest.approx(2 * compute.PERIOD_SOURCES["actuation"]["a_peak"], rel=1e-2)
 
 
 def test_compliance_figure_data(figs):
     d = figs[2]["5.13"]
-    assert set(d["bound_vs_tau"]) == {str(g) for g in figures.COMPLIANCE_GAMMAS}
-    assert set(d["bound_vs_gamma"]) == {str(t) for t in figures.COMPLIANCE_TAUS}
-    src = SourceBounds(**figures.PDXP_SOURCES)
-    g = figures.COMPLIANCE_GAMMAS[1]
+    assert set(d["bound_vs_tau"]) == {str(g) for g in compute.COMPLIANCE_GAMMAS}
+    assert set(d["bound_vs_gamma"]) == {str(t) for t in compute.COMPLIANCE_TAUS}
+    src = SourceBounds(**compute.PDXP_SOURCES)
+    g = compute.COMPLIANCE_GAMMAS[1]
     b = _arr(d["bound_vs_tau"][str(g)])
     assert np.all(np.isfinite(b)) and np.all(b > 0)
     best = optimal_gains(CoMModel("pdxp", OMEGA, g), float(d["tau"][3]), src)
