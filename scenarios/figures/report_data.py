@@ -1,0 +1,172 @@
+"""The numbers of a run's report (``boundwalk report``), without drawing: pure numpy.
+
+``load_run`` reads ``scenario.toml`` and ``data.mcap``; the other functions give exactly what the
+report's data files hold: the error series of ``errors_vs_time.csv``, the cumulated time of thesis
+Fig. 5.10, and the top-view paths, supports and footsteps.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from controller.certificate import Certificate
+from controller.errors import BoundwalkError
+from scenarios.runlog.mcap import read_mcap
+
+AXES = ("x", "y")
+LEVELS = np.linspace(0.0, 1.0, 101)  # s of Fig. 5.10
+
+
+class ReportError(BoundwalkError):
+    """A run directory that cannot be reported (missing file, no feedback data)."""
+
+
+def _read(run_dir: Path) -> tuple[dict, dict, str]:
+    """Scenario, messages by topic and the reader's note; ReportError if unusable."""
+    for name in ("scenario.toml", "data.mcap"):
+        if not (run_dir / name).exists():
+            raise ReportError(f"{run_dir}: missing {name}")
+    cfg = tomllib.loads((run_dir / "scenario.toml").read_text())
+    msgs, note = read_mcap(run_dir / "data.mcap")
+    if not msgs.get("/feedback", []):
+        raise ReportError(f"{run_dir / 'data.mcap'}: no /feedback messages ({note or 'empty'})")
+    if not msgs.get("/certificate"):
+        raise ReportError(f"{run_dir / 'data.mcap'}: no /certificate message")
+    return cfg, msgs, note
+
+
+def _axis(fb: list[dict], a: str, rows: dict, input_key: str) -> dict:
+    """Arrays of one axis and its tracking errors L x~ (eqs. 4.9-4.14) and u - u_ref."""
+    x = np.array([m[a]["x"] for m in fb], dtype=float)
+    x_ref = np.array([m[a]["x_ref"] for m in fb], dtype=float)
+    u = np.array([m[a]["u"] for m in fb], dtype=float)
+    u_ref = np.array([m[a]["u_ref"] for m in fb], dtype=float)
+    u_cmd = np.array([m[a].get("u_cmd", np.nan) for m in fb], dtype=float)
+    # the state after the last tick is checked too (controller.certificate.check_axis)
+    x_all = np.vstack((x, [fb[-1][a]["x_next"]]))
+    x_ref_all = np.vstack((x_ref, [fb[-1][a]["x_ref_next"]]))
+    errors = {k: (x_all - x_ref_all) @ np.array(r) for k, r in rows.items()}
+    errors[input_key] = u - u_ref
+    out = {"x": x, "x_ref": x_ref, "u": u, "u_ref": u_ref, "u_cmd": u_cmd, "errors": errors}
+    if "pc_realised" in fb[0][a]:
+        out["pc_realised"] = np.array([m[a]["pc_realised"] for m in fb], dtype=float)
+    return out
+
+
+def load_run(run_dir: str | Path) -> dict:
+    """Scenario, certificate, per-axis arrays and the optional topics of a run directory."""
+    run_dir = Path(run_dir)
+    cfg, msgs, note = _read(run_dir)
+    fb = msgs["/feedback"]
+    model, omega = cfg["model"], float(cfg["omega"])
+    rows = Certificate.rows_for(model, omega)
+    input_key = "pc_des" if model == "pdxp" else "pc"
+    axes = [a for a in AXES if a in fb[0]]
+    t = np.array([m["t"] for m in fb], dtype=float)
+    t_state = np.append(t, t[-1] + float(cfg["tau"]))  # states: every tick and the last next
+    per_axis = {a: _axis(fb, a, rows, input_key) for a in axes}
+    return {"run_dir": run_dir, "cfg": cfg, "model": model, "omega": omega, "note": note,
+            "certificate": msgs["/certificate"][0], "t": t, "t_state": t_state, "axes": axes,
+            "per_axis": per_axis, "keys": [*rows, input_key], "input_key": input_key,
+            "supports": msgs.get("/supports", []), "footsteps": msgs.get("/footsteps", [])}
+
+
+def error_table(run: dict) -> tuple[list[str], list[list[str]]]:
+    """Header and rows of ``errors_vs_time.csv``: t, every error, every bound (repr, exact)."""
+    keys, axes = run["keys"], run["axes"]
+    bounds = run["certificate"]["bounds"]
+    cols = [f"{k}_{a}" for a in axes for k in keys]
+    header = ["t", *cols, *(f"bound_{k}" for k in keys)]
+    series = [run["per_axis"][a]["errors"][k] for a in axes for k in keys]
+    rows = []
+    for i, ti in enumerate(run["t_state"]):  # the input error has no value at the end
+        rows.append([repr(float(ti)), *(repr(float(s[i])) if i < len(s) else "" for s in series),
+                     *(repr(float(bounds[k])) for k in keys)])
+    return header, rows
+
+
+def cumulated_time(run: dict, levels: np.ndarray = LEVELS) -> dict:
+    """Fraction of the feedback ticks with |error| / bound >= s, per variable ``key_axis``
+    (thesis Fig. 5.10)."""
+    bounds = run["certificate"]["bounds"]
+    out = {}
+    for a in run["axes"]:
+        for key in run["keys"]:
+            b = float(bounds[key])
+            rel = np.abs(run["per_axis"][a]["errors"][key]) / b if b > 0 else np.zeros(0)
+            frac = (rel[None, :] >= levels[:, None]).mean(axis=1) if rel.size else \
+                np.zeros_like(levels)
+            out[f"{key}_{a}"] = {"fraction": frac, "max_utilisation": float(rel.max(initial=0.0)),
+                                 "bound": b, "above_bound": int(np.sum(rel > 1.0))}
+    return out
+
+
+def fig_5_10_data(run: dict) -> dict:
+    """The data file of Fig. 5.10: the cumulated time of every variable and the run's extent."""
+    duration = float(run["t"][-1] - run["t"][0]) if len(run["t"]) > 1 else 0.0
+    return {"figure": "5.10", "s": LEVELS, "variables": cumulated_time(run),
+            "ticks": len(run["t"]), "duration_s": duration}
+
+
+def paths(run: dict) -> dict:
+    """Top-view paths (N, 2) [m]: CoM (pcc), DCM, cCoP realised / commanded, and references."""
+    pa, model, omega = run["per_axis"], run["model"], run["omega"]
+    if not all(a in pa for a in AXES):
+        return {}
+
+    def stack(fn):
+        return np.column_stack([fn(pa[a]) for a in AXES])
+
+    out = {}
+    if model == "pcc":
+        out["CoM"] = stack(lambda d: d["x"][:, 0])
+        out["CoM reference"] = stack(lambda d: d["x_ref"][:, 0])
+        out["DCM"] = stack(lambda d: d["x"][:, 0] + d["x"][:, 1] / omega)
+        out["DCM reference"] = stack(lambda d: d["x_ref"][:, 0] + d["x_ref"][:, 1] / omega)
+    else:
+        out["DCM"] = stack(lambda d: d["x"][:, 0])
+        out["DCM reference"] = stack(lambda d: d["x_ref"][:, 0])
+    if model == "pdxp":
+        out["cCoP realised"] = stack(lambda d: d["x"][:, 1])
+        out["cCoP reference"] = stack(lambda d: d["x_ref"][:, 1])
+        out["cCoP desired (input)"] = stack(lambda d: d["u"])
+    else:
+        realised = "pc_realised" in pa["x"] and "pc_realised" in pa["y"]
+        out["cCoP realised"] = stack(lambda d: d["pc_realised"] if realised else d["u"])
+        out["cCoP reference"] = stack(lambda d: d["u_ref"])
+    if np.all(np.isfinite(pa["x"]["u_cmd"])):
+        out["cCoP commanded"] = stack(lambda d: d["u_cmd"])
+    return out
+
+
+def _unique_polygons(messages: list[dict], key: str) -> list[np.ndarray]:
+    """Every distinct polygon once: the supports are re-sent at every tick."""
+    seen, out = set(), []
+    for m in messages:
+        for poly in m.get(key, []):
+            p = np.asarray(poly, dtype=float)
+            if p.ndim != 2 or len(p) < 2:
+                continue
+            tag = tuple(np.round(p, 4).ravel().tolist())
+            if tag not in seen:
+                seen.add(tag)
+                out.append(p)
+    return out
+
+
+def _unique_points(messages: list[dict]) -> np.ndarray:
+    pts = [p for m in messages for p in m.get("positions", [])]
+    if not pts:
+        return np.zeros((0, 2))
+    return np.unique(np.round(np.asarray(pts, dtype=float)[:, :2], 5), axis=0)
+
+
+def top_view_data(run: dict) -> dict:
+    """The data file of the top view: paths, distinct supports and footsteps."""
+    return {"t": run["t"], "paths": paths(run),
+            "supports": {"nominal": _unique_polygons(run["supports"], "nominal"),
+                         "tightened": _unique_polygons(run["supports"], "tightened")},
+            "footsteps": _unique_points(run["footsteps"])}
