@@ -27,7 +27,6 @@ import json
 import sys
 from pathlib import Path
 
-from scenarios.figures import report_draw
 from scenarios.figures.report_data import (
     ReportError,
     cumulated_time,
@@ -41,13 +40,22 @@ from scenarios.runlog.mcap import jsonable
 __all__ = ["ReportError", "add_commands", "make_report"]
 
 
+def _draw():
+    """The drawing module, imported on first use: registering the command (every ``boundwalk``
+    start-up) need not import matplotlib."""
+    from scenarios.figures import report_draw
+
+    return report_draw
+
+
 def _write_json(path: Path, data: dict, indent: int | None = None) -> None:
     path.write_text(json.dumps(jsonable(data, finite=True), indent=indent, allow_nan=False))
 
 
 def _errors_vs_time(run: dict, out: Path) -> list[Path]:
     png, csv_path = out / "errors_vs_time.png", out / "errors_vs_time.csv"
-    report_draw.save_png(report_draw.errors_vs_time(run), png)
+    draw = _draw()
+    draw.save_png(draw.errors_vs_time(run), png)
     header, rows = error_table(run)
     with open(csv_path, "w", newline="") as f:
         w = csv.writer(f)
@@ -59,7 +67,8 @@ def _errors_vs_time(run: dict, out: Path) -> list[Path]:
 def _fig_5_10(run: dict, out: Path) -> list[Path]:
     png, js = out / "fig5.10_cumulated_time.png", out / "fig5.10_cumulated_time.json"
     data = fig_5_10_data(run)
-    report_draw.save_png(report_draw.fig_5_10(run, data), png)
+    draw = _draw()
+    draw.save_png(draw.fig_5_10(run, data), png)
     _write_json(js, data, indent=1)
     return [png, js]
 
@@ -67,7 +76,8 @@ def _fig_5_10(run: dict, out: Path) -> list[Path]:
 def _top_view(run: dict, out: Path) -> list[Path]:
     png, js = out / "top_view.png", out / "top_view.json"
     data = top_view_data(run)
-    report_draw.save_png(report_draw.top_view(run, data), png)
+    draw = _draw()
+    draw.save_png(draw.top_view(run, data), png)
     _write_json(js, data)  # no indent: long paths
     return [png, js]
 

@@ -34,43 +34,50 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from scenarios.figures import compute, draw
+from scenarios.figures import compute
 from scenarios.figures.compute import DEFAULT_OMEGA, GAMMA, GRID, TAU_MAPS, Context, FigureData
 from scenarios.runlog.mcap import jsonable
 
 
 @dataclass(frozen=True)
 class Figure:
-    """One thesis figure: the stem of its two files, how its numbers are computed and drawn."""
+    """One thesis figure: the stem of its two files, the function computing its numbers and the
+    name of the one drawing them in ``scenarios.figures.draw``.
+
+    The drawing is named, not referenced, so that registering the command (every ``boundwalk``
+    start-up) does not import matplotlib.
+    """
 
     stem: str
     compute: Callable[[Context], FigureData]
-    draw: Callable[[FigureData], object]
+    draw: str
 
 
 FIGURES: dict[str, Figure] = {
-    "3.2": Figure("fig3.2_stable_gains_pcc", compute.fig_3_2, draw.fig_3_2),
-    "3.3": Figure("fig3.3_stable_gains_pdxp", compute.fig_3_3, draw.fig_3_3),
-    "4.1": Figure("fig4.1_mrpi_real_poles", compute.fig_4_1, draw.fig_4_1),
-    "4.2": Figure("fig4.2_mrpi_complex_poles", compute.fig_4_2, draw.fig_4_2),
-    "5.1": Figure("fig5.1_behaviours_pcc", compute.fig_5_1, draw.behaviour_map),
-    "5.2": Figure("fig5.2_behaviours_pdxp", compute.fig_5_2, draw.behaviour_map),
-    "5.3": Figure("fig5.3_pole_lines_pcc", compute.fig_5_3, draw.fig_5_3),
-    "5.4": Figure("fig5.4_ratio_levels_pcc", compute.fig_5_4, draw.fig_5_4),
-    "5.5": Figure("fig5.5_bound_levels_pcc", compute.fig_5_5, draw.fig_5_5),
-    "5.6": Figure("fig5.6_bound_vs_period", compute.fig_5_6, draw.fig_5_6),
-    "5.11": Figure("fig5.11_ratio_levels_soft_stiff", compute.fig_5_11, draw.fig_5_11),
-    "5.12": Figure("fig5.12_bound_levels_soft_stiff", compute.fig_5_12, draw.fig_5_12),
-    "5.13": Figure("fig5.13_bound_vs_compliance_period", compute.fig_5_13, draw.fig_5_13),
+    "3.2": Figure("fig3.2_stable_gains_pcc", compute.fig_3_2, "fig_3_2"),
+    "3.3": Figure("fig3.3_stable_gains_pdxp", compute.fig_3_3, "fig_3_3"),
+    "4.1": Figure("fig4.1_mrpi_real_poles", compute.fig_4_1, "fig_4_1"),
+    "4.2": Figure("fig4.2_mrpi_complex_poles", compute.fig_4_2, "fig_4_2"),
+    "5.1": Figure("fig5.1_behaviours_pcc", compute.fig_5_1, "behaviour_map"),
+    "5.2": Figure("fig5.2_behaviours_pdxp", compute.fig_5_2, "behaviour_map"),
+    "5.3": Figure("fig5.3_pole_lines_pcc", compute.fig_5_3, "fig_5_3"),
+    "5.4": Figure("fig5.4_ratio_levels_pcc", compute.fig_5_4, "fig_5_4"),
+    "5.5": Figure("fig5.5_bound_levels_pcc", compute.fig_5_5, "fig_5_5"),
+    "5.6": Figure("fig5.6_bound_vs_period", compute.fig_5_6, "fig_5_6"),
+    "5.11": Figure("fig5.11_ratio_levels_soft_stiff", compute.fig_5_11, "fig_5_11"),
+    "5.12": Figure("fig5.12_bound_levels_soft_stiff", compute.fig_5_12, "fig_5_12"),
+    "5.13": Figure("fig5.13_bound_vs_compliance_period", compute.fig_5_13, "fig_5_13"),
 }
 
 
 def write_figure(name: str, ctx: Context, out: Path) -> list[Path]:
     """Compute, draw and write figure ``name``: ``stem.png`` and ``stem.json``."""
+    from scenarios.figures import draw
+
     entry = FIGURES[name]
     fd = entry.compute(ctx)
     png, js = out / f"{entry.stem}.png", out / f"{entry.stem}.json"
-    draw.save_png(entry.draw(fd), png)
+    draw.save_png(getattr(draw, entry.draw)(fd), png)
     js.write_text(json.dumps(jsonable(fd.data, finite=True), indent=1, allow_nan=False))
     failures = fd.data.get("failures")
     if failures:  # a failed search is a gap in a curve, not an error: say so, keep the rest
