@@ -150,16 +150,6 @@ def behaviour_field(model: CoMModel, tau: float, x: np.ndarray, lam: np.ndarray)
     return {**p, "code": classify(p["tr"], p["det"])}
 
 
-def in_polygon(points: np.ndarray, poly: np.ndarray, tol: float = 0.0) -> np.ndarray:
-    """True for each point inside the convex CCW polygon ``poly`` (tolerance ``tol`` absolute)."""
-    p = np.atleast_2d(points)
-    e = np.roll(poly, -1, axis=0) - poly
-    rel = p[:, None, :] - poly[None, :, :]
-    cross = e[None, :, 0] * rel[:, :, 1] - e[None, :, 1] * rel[:, :, 0]
-    scale = np.linalg.norm(e, axis=1)[None, :]
-    return np.all(cross >= -tol * scale, axis=1)
-
-
 # --------------------------------------------------------------------------- Figs. 3.2-3.3
 
 

@@ -1,4 +1,9 @@
-"""`boundwalk report`: the plots of one recorded run and the numbers behind them."""
+"""`boundwalk report`: the plots of one recorded run and the numbers behind them.
+
+The report's numbers are checked against the raw ``/feedback`` messages of the MCAP log, with
+the tracking-error rows of the thesis written out here (4.9-4.14: c, cdot and the DCM
+xi = c + cdot / omega of P->CCdot) rather than taken from the code that writes the report.
+"""
 
 import argparse
 import csv
@@ -8,12 +13,16 @@ import shutil
 import numpy as np
 import pytest
 
-from controller.certificate import Certificate
 from scenarios import schema
 from scenarios.commands import available
 from scenarios.figures import report
 from scenarios.runlog.mcap import McapLog, read_mcap
 from scenarios.runner import run
+
+
+def pcc_rows(omega):
+    """L of each state error of P->CCdot: c, cdot and the DCM c + cdot / omega (4.9-4.14)."""
+    return {"c": (1.0, 0.0), "cdot": (0.0, 1.0), "xi": (1.0, 1.0 / omega)}
 
 
 @pytest.fixture(scope="module")
@@ -61,7 +70,7 @@ def test_error_series_are_the_logged_errors_and_bounds(lip):
     assert float(last["c_x"]) == pytest.approx(e_end[0], abs=1e-15)
     assert json.loads((out / "report" / "report.json").read_text())["model"] == "pcc"
     scen = schema.load(out / "scenario.toml")
-    lrows = Certificate.rows_for("pcc", scen["omega"])
+    lrows = pcc_rows(scen["omega"])
     for i in (0, 17, len(fb) - 1):
         for a in ("x", "y"):
             e = np.array(fb[i][a]["x"]) - np.array(fb[i][a]["x_ref"])
@@ -92,6 +101,21 @@ def test_cumulated_time_fig_5_10(lip):
         assert v["above_bound"] == 0
         below = s > v["max_utilisation"]
         assert np.all(frac[below] == 0)
+    # the fractions counted afresh from the log: state errors at every tick and after the last
+    # one (x_next), the input error at every tick
+    msgs = _feedback(out)
+    fb, bounds = msgs["/feedback"], msgs["/certificate"][0]["bounds"]
+    omega = schema.load(out / "scenario.toml")["omega"]
+    for a in ("x", "y"):
+        x = np.array([m[a]["x"] for m in fb] + [fb[-1][a]["x_next"]])
+        x_ref = np.array([m[a]["x_ref"] for m in fb] + [fb[-1][a]["x_ref_next"]])
+        errors = {k: (x - x_ref) @ np.array(r) for k, r in pcc_rows(omega).items()}
+        errors["pc"] = np.array([m[a]["u"] - m[a]["u_ref"] for m in fb])
+        for key, e in errors.items():
+            rel = np.abs(e) / bounds[key]
+            want = [np.count_nonzero(rel >= level) / len(rel) for level in s]
+            np.testing.assert_allclose(d["variables"][f"{key}_{a}"]["fraction"], want,
+                                       rtol=0, atol=1e-15)
     # the worst-case sequence drives the x-axis cCoP error to its bound
     assert d["variables"]["pc_x"]["max_utilisation"] == pytest.approx(1.0, abs=1e-9)
 
