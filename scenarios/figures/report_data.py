@@ -7,16 +7,17 @@ Fig. 5.10, and the top-view paths, supports and footsteps.
 
 from __future__ import annotations
 
-import tomllib
 from pathlib import Path
 
 import numpy as np
 
 from controller.certificate import Certificate
 from controller.errors import BoundwalkError
+from scenarios import schema
 from scenarios.runlog.mcap import read_mcap
+from scenarios.runlog.ticks import FEEDBACK_TOPIC, FeedbackTick
+from scenarios.spec import AXES, Scenario
 
-AXES = ("x", "y")
 LEVELS = np.linspace(0.0, 1.0, 101)  # s of Fig. 5.10
 
 
@@ -24,51 +25,53 @@ class ReportError(BoundwalkError):
     """A run directory that cannot be reported (missing file, no feedback data)."""
 
 
-def _read(run_dir: Path) -> tuple[dict, dict, str]:
-    """Scenario, messages by topic and the reader's note; ReportError if unusable."""
+def _read(run_dir: Path) -> tuple[Scenario, list[FeedbackTick], dict, str]:
+    """Scenario, feedback ticks, messages of the other topics and the reader's note;
+    ReportError if unusable."""
     for name in ("scenario.toml", "data.mcap"):
         if not (run_dir / name).exists():
             raise ReportError(f"{run_dir}: missing {name}")
-    cfg = tomllib.loads((run_dir / "scenario.toml").read_text())
+    scenario = schema.load(run_dir / "scenario.toml")
     msgs, note = read_mcap(run_dir / "data.mcap")
-    if not msgs.get("/feedback", []):
+    ticks = [FeedbackTick.from_message(m) for m in msgs.pop(FEEDBACK_TOPIC, [])]
+    if not ticks:
         raise ReportError(f"{run_dir / 'data.mcap'}: no /feedback messages ({note or 'empty'})")
     if not msgs.get("/certificate"):
         raise ReportError(f"{run_dir / 'data.mcap'}: no /certificate message")
-    return cfg, msgs, note
+    return scenario, ticks, msgs, note
 
 
-def _axis(fb: list[dict], a: str, rows: dict, input_key: str) -> dict:
+def _axis(ticks: list[FeedbackTick], a: str, rows: dict, input_key: str) -> dict:
     """Arrays of one axis and its tracking errors L x~ (eqs. 4.9-4.14) and u - u_ref."""
-    x = np.array([m[a]["x"] for m in fb], dtype=float)
-    x_ref = np.array([m[a]["x_ref"] for m in fb], dtype=float)
-    u = np.array([m[a]["u"] for m in fb], dtype=float)
-    u_ref = np.array([m[a]["u_ref"] for m in fb], dtype=float)
-    u_cmd = np.array([m[a].get("u_cmd", np.nan) for m in fb], dtype=float)
+    fb = [t.axes[a] for t in ticks]
+    x = np.array([r.x for r in fb], dtype=float)
+    x_ref = np.array([r.x_ref for r in fb], dtype=float)
+    u = np.array([r.u for r in fb], dtype=float)
+    u_ref = np.array([r.u_ref for r in fb], dtype=float)
+    u_cmd = np.array([r.u_cmd for r in fb], dtype=float)
     # the state after the last tick is checked too (controller.certificate.check_axis)
-    x_all = np.vstack((x, [fb[-1][a]["x_next"]]))
-    x_ref_all = np.vstack((x_ref, [fb[-1][a]["x_ref_next"]]))
+    x_all = np.vstack((x, [fb[-1].x_next]))
+    x_ref_all = np.vstack((x_ref, [fb[-1].x_ref_next]))
     errors = {k: (x_all - x_ref_all) @ np.array(r) for k, r in rows.items()}
     errors[input_key] = u - u_ref
     out = {"x": x, "x_ref": x_ref, "u": u, "u_ref": u_ref, "u_cmd": u_cmd, "errors": errors}
-    if "pc_realised" in fb[0][a]:
-        out["pc_realised"] = np.array([m[a]["pc_realised"] for m in fb], dtype=float)
+    if fb[0].pc_realised is not None:
+        out["pc_realised"] = np.array([r.pc_realised for r in fb], dtype=float)
     return out
 
 
 def load_run(run_dir: str | Path) -> dict:
     """Scenario, certificate, per-axis arrays and the optional topics of a run directory."""
     run_dir = Path(run_dir)
-    cfg, msgs, note = _read(run_dir)
-    fb = msgs["/feedback"]
-    model, omega = cfg["model"], float(cfg["omega"])
+    scenario, ticks, msgs, note = _read(run_dir)
+    model, omega = scenario.model, float(scenario.omega)
     rows = Certificate.rows_for(model, omega)
     input_key = "pc_des" if model == "pdxp" else "pc"
-    axes = [a for a in AXES if a in fb[0]]
-    t = np.array([m["t"] for m in fb], dtype=float)
-    t_state = np.append(t, t[-1] + float(cfg["tau"]))  # states: every tick and the last next
-    per_axis = {a: _axis(fb, a, rows, input_key) for a in axes}
-    return {"run_dir": run_dir, "cfg": cfg, "model": model, "omega": omega, "note": note,
+    axes = list(AXES)
+    t = np.array([tick.t for tick in ticks], dtype=float)
+    t_state = np.append(t, t[-1] + scenario.tau)  # states: every tick and the last next
+    per_axis = {a: _axis(ticks, a, rows, input_key) for a in axes}
+    return {"run_dir": run_dir, "scenario": scenario, "model": model, "omega": omega, "note": note,
             "certificate": msgs["/certificate"][0], "t": t, "t_state": t_state, "axes": axes,
             "per_axis": per_axis, "keys": [*rows, input_key], "input_key": input_key,
             "supports": msgs.get("/supports", []), "footsteps": msgs.get("/footsteps", [])}

@@ -32,9 +32,9 @@ def save_png(fig: plt.Figure, path) -> None:
 
 
 def _title(run: dict) -> str:
-    cfg = run["cfg"]
-    return (f"{cfg.get('name', run['run_dir'].name)}: model {run['model']}, "
-            f"tau = {1e3 * float(cfg['tau']):g} ms, k = {run['certificate']['k']:.4g}, "
+    scenario = run["scenario"]
+    return (f"{scenario.name}: model {run['model']}, "
+            f"tau = {1e3 * scenario.tau:g} ms, k = {run['certificate']['k']:.4g}, "
             f"lam = {run['certificate']['lam']:.4g}, u_peak = "
             f"{1e3 * run['certificate']['u_peak']:.4g} mm")
 

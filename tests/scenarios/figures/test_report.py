@@ -13,8 +13,7 @@ import shutil
 import numpy as np
 import pytest
 
-from scenarios import schema
-from scenarios.commands import available
+from scenarios import catalog, schema
 from scenarios.figures import report
 from scenarios.runlog.mcap import McapLog, read_mcap
 from scenarios.runner import run
@@ -28,10 +27,9 @@ def pcc_rows(omega):
 @pytest.fixture(scope="module")
 def lip(tmp_path_factory):
     out = tmp_path_factory.mktemp("report") / "run"
-    cfg = schema.load(available()["lip-worst-case"])
-    cfg["duration"] = 2.0
-    cfg["record"] = {**cfg.get("record", {}), "rerun": False}
-    summary = run(schema.resolve(cfg), out, quiet=True)
+    lip = schema.override(catalog.load("lip-worst-case"), {"duration": 2.0,
+                                                           "record.rerun": False})
+    summary = run(lip, out, quiet=True)
     files = report.make_report(out)
     return out, summary, files
 
@@ -70,7 +68,7 @@ def test_error_series_are_the_logged_errors_and_bounds(lip):
     assert float(last["c_x"]) == pytest.approx(e_end[0], abs=1e-15)
     assert json.loads((out / "report" / "report.json").read_text())["model"] == "pcc"
     scen = schema.load(out / "scenario.toml")
-    lrows = pcc_rows(scen["omega"])
+    lrows = pcc_rows(scen.omega)
     for i in (0, 17, len(fb) - 1):
         for a in ("x", "y"):
             e = np.array(fb[i][a]["x"]) - np.array(fb[i][a]["x_ref"])
@@ -105,7 +103,7 @@ def test_cumulated_time_fig_5_10(lip):
     # one (x_next), the input error at every tick
     msgs = _feedback(out)
     fb, bounds = msgs["/feedback"], msgs["/certificate"][0]["bounds"]
-    omega = schema.load(out / "scenario.toml")["omega"]
+    omega = schema.load(out / "scenario.toml").omega
     for a in ("x", "y"):
         x = np.array([m[a]["x"] for m in fb] + [fb[-1][a]["x_next"]])
         x_ref = np.array([m[a]["x_ref"] for m in fb] + [fb[-1][a]["x_ref_next"]])
@@ -124,7 +122,7 @@ def test_top_view_paths_and_absent_supports(lip):
     out, _, _ = lip
     d = json.loads((out / "report" / "top_view.json").read_text())
     fb = _feedback(out)["/feedback"]
-    omega = schema.load(out / "scenario.toml")["omega"]
+    omega = schema.load(out / "scenario.toml").omega
     com, dcm, pc = (np.array(d["paths"][k]) for k in ("CoM", "DCM", "cCoP realised"))
     assert com.shape == (len(fb), 2)
     i = 11
