@@ -1,11 +1,17 @@
 """Robot descriptions from example-robot-data as matched MuJoCo and Pinocchio models.
 
-    robot = robots.load("talos", ground="stiff")   # or "g1"; ground "compliant"
-    robots.available()                             # ["talos", "g1", ...]
+    import robots
+    robot = robots.load("talos")             # stiff ground; robots.load("g1", "compliant")
+    robot.mj_model, robot.mj_data            # MuJoCo, at the standing posture
+    robot.pin_model, robot.q_stand_pin       # Pinocchio, the same robot
+    robots.available()                       # ['talos', 'g1', 'talos_reduced', 'g1_29dof']
 
-The compliant ground's cCoP lag gamma is measured with the WBC: tools.identify_gamma.
+An unknown robot, ground or mesh_collisions raises :class:`RobotError` (a
+``controller.errors.BoundwalkError``) listing the valid choices. The compliant ground's cCoP lag
+gamma is measured with the WBC: ``python -m tools.identify_gamma``.
 """
 
+from robots.errors import RobotError
 from robots.robot import Robot, SoleRectangle, available, load
 
-__all__ = ["Robot", "SoleRectangle", "available", "load"]
+__all__ = ["Robot", "RobotError", "SoleRectangle", "available", "load"]

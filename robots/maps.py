@@ -17,6 +17,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
+from robots.errors import RobotError
 from robots.mjmodel import PAD_PREFIX
 
 
@@ -49,7 +50,8 @@ class JointMap:
                   and not mm.joint(j).name.startswith(PAD_PREFIX)]
         names = tuple(mm.joint(j).name for j in hinges)
         if sorted(names) != sorted(pm.names[2:]):
-            raise ValueError("MuJoCo and Pinocchio joint sets differ")
+            diff = sorted(set(names) ^ set(pm.names[2:]))
+            raise RobotError(f"MuJoCo and Pinocchio joint sets differ: {', '.join(diff)}")
         pid = [pm.getJointId(n) for n in names]
         act_j = [int(mm.actuator_trnid[i, 0]) for i in range(mm.nu)]
         act_pid = [pm.getJointId(mm.joint(j).name) for j in act_j]

@@ -8,6 +8,7 @@ import mujoco
 import numpy as np
 
 from robots.config import GroundConfig, RobotConfig
+from robots.errors import RobotError
 from robots.urdf import with_mujoco_compiler
 
 TIMESTEP = 0.001  # s
@@ -59,7 +60,8 @@ def _strip_urdf_geoms(spec: mujoco.MjSpec, mesh_collisions: str) -> None:
     Visual geoms (group 1) never collide.
     """
     if mesh_collisions not in ("none", *_MESH_BITS):
-        raise ValueError(f"mesh_collisions must be none, floor or all, not {mesh_collisions!r}")
+        raise RobotError(f"mesh_collisions: unknown value {mesh_collisions!r}; valid: "
+                         f"{', '.join(('none', *_MESH_BITS))}")
     for g in list(spec.geoms):
         if g.group == 0 and mesh_collisions == "none":
             spec.delete(g)

@@ -6,6 +6,7 @@ import numpy as np
 import pinocchio as pin
 
 from robots.config import RobotConfig
+from robots.errors import RobotError
 
 
 def build_pin_model(text: str) -> pin.Model:
@@ -106,4 +107,5 @@ def _check_limits(model: pin.Model, q: np.ndarray) -> None:
     bad = [model.names[j] for j in range(2, model.njoints)
            if not lo[model.idx_qs[j]] - 1e-9 <= q[model.idx_qs[j]] <= hi[model.idx_qs[j]] + 1e-9]
     if bad:
-        raise ValueError(f"standing posture outside joint limits: {bad}")
+        raise RobotError(f"posture: the standing posture is outside the joint limits of "
+                         f"{', '.join(bad)}")

@@ -9,6 +9,7 @@ import numpy as np
 import pinocchio as pin
 
 from robots.config import ALIASES, GROUNDS, ROBOTS, RobotConfig, SoleConfig
+from robots.errors import RobotError
 from robots.maps import JointMap
 from robots.mjmodel import FLOOR, VisualMesh, build_spec, sole_geom_name, sole_site_name
 from robots.mjmodel import visual_meshes as _visual_meshes
@@ -104,7 +105,7 @@ def available() -> list[str]:
 def _config(name: str) -> RobotConfig:
     key = ALIASES.get(name, name)
     if key not in ROBOTS:
-        raise ValueError(f"unknown robot {name!r}; available robots: {', '.join(available())}")
+        raise RobotError(f"robot: unknown robot {name!r}; valid: {', '.join(available())}")
     return ROBOTS[key]
 
 
@@ -133,7 +134,7 @@ def load(name: str, ground: str = "stiff", mesh_collisions: str = "none") -> Rob
     """
     cfg = _config(name)
     if ground not in GROUNDS:
-        raise ValueError(f"unknown ground {ground!r}; valid grounds: {', '.join(GROUNDS)}")
+        raise RobotError(f"ground: unknown ground {ground!r}; valid: {', '.join(GROUNDS)}")
     gcfg = GROUNDS[ground]
     text = urdf_text(cfg)
     pm = build_pin_model(text)

@@ -8,6 +8,7 @@ from importlib import metadata
 from pathlib import Path
 
 from robots.config import RobotConfig
+from robots.errors import RobotError
 
 
 @cache
@@ -33,7 +34,8 @@ def lock_joints(text: str, joints: tuple[str, ...]) -> str:
         pat = re.compile(r'(<joint\s+name="' + re.escape(name) + r'"\s+type=")(\w+)(")')
         text, n = pat.subn(r"\1fixed\3", text)
         if n != 1:
-            raise ValueError(f"cannot lock joint {name!r}: found {n} definitions")
+            raise RobotError(f"locked_joints: cannot lock joint {name!r}: the URDF defines it "
+                             f"{n} times (must be once)")
     return text
 
 
@@ -43,7 +45,8 @@ def add_sole_links(text: str, cfg: RobotConfig) -> str:
     for sole in cfg.soles.values():
         if sole.offset_xyz is None:
             if f'<link name="{sole.frame}"' not in text:
-                raise ValueError(f"sole frame {sole.frame!r} missing and no offset given")
+                raise RobotError(f"soles: sole frame {sole.frame!r} is not in the URDF and no "
+                                 "offset_xyz adds it")
             continue
         xyz = " ".join(f"{x:.10g}" for x in sole.offset_xyz)
         extra.append(
@@ -72,7 +75,7 @@ def srdf_posture(path: Path, state: str) -> dict[str, float]:
     m = re.search(r'<group_state\s+name="' + re.escape(state) + r'"[^>]*>(.*?)</group_state>',
                   text, re.S)
     if m is None:
-        raise ValueError(f"group_state {state!r} not in {path}")
+        raise RobotError(f"posture: group_state {state!r} is not in {path}")
     out = {}
     for name, value in re.findall(r'<joint\s+name="([^"]+)"\s+value="([^"]+)"', m.group(1)):
         vals = value.split()

@@ -205,8 +205,10 @@ def test_compliant_pads_are_mujoco_only_and_keep_the_models_equal():
 
 
 def test_unknown_names():
-    with pytest.raises(ValueError, match=r"talos.*g1"):
+    with pytest.raises(robots.RobotError, match=r"'atlas'; valid: talos, g1"):
         robots.load("atlas")
-    with pytest.raises(ValueError, match=r"stiff.*compliant"):
+    with pytest.raises(robots.RobotError, match=r"'ice'; valid: stiff, compliant"):
         robots.load("talos", ground="ice")
+    with pytest.raises(robots.RobotError, match=r"'some'; valid: none, floor, all"):
+        robots.load("talos", mesh_collisions="some")
     assert {"talos", "g1"} <= set(robots.available())

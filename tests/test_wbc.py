@@ -235,7 +235,7 @@ def test_infeasible_qp_falls_back_to_posture_pd(talos):
 
 def test_bad_stance_is_refused(talos):
     ctrl = wbc.WholeBodyController(talos)
-    with pytest.raises(ValueError, match="stance"):
+    with pytest.raises(wbc.WBCError, match="stance"):
         ctrl.step(wbc.WBCCommand(p_c_cmd=np.zeros(2), stance=()))
 
 
@@ -243,7 +243,7 @@ def test_budget_file_loads():
     b = wbc.budget("talos")
     for key in ("double_support", "single_support", "standing"):
         assert 0.0 < b[key]["p99"] <= b[key]["max"] < 0.05
-    with pytest.raises(FileNotFoundError, match=r"tools\.wbc_experiments"):
+    with pytest.raises(wbc.BudgetError, match=r"python -m tools\.wbc_experiments nonexistent"):
         wbc.budget("nonexistent")
 
 

@@ -14,6 +14,7 @@ import numpy as np
 
 from robots.standing import pd_gains
 from wbc import kernels, tasks
+from wbc.errors import WBCError
 from wbc.qp import ModeQP
 from wbc.state import WholeBodyState
 from wbc.types import SIDES, SwingTarget, WBCCommand, WBCConfig, WBCOutput
@@ -22,7 +23,7 @@ from wbc.types import SIDES, SwingTarget, WBCCommand, WBCConfig, WBCOutput
 def _mode_key(stance) -> tuple[str, ...]:
     key = tuple(s for s in SIDES if s in stance)
     if not key or len(key) != len(set(stance)):
-        raise ValueError(f"stance must be a non-empty subset of {SIDES}, got {stance!r}")
+        raise WBCError(f"stance: {stance!r} is not valid; valid: a non-empty subset of {SIDES}")
     return key
 
 
