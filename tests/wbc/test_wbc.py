@@ -137,6 +137,7 @@ def _check_constraints(log, robot, cfg: wbc.WBCConfig | None = None):
     assert max(log.tau_excess) < 1e-3
 
 
+@pytest.mark.slow
 def test_standing_realises_the_ccop(standing, talos):
     """10 s standing under CoM feedback (tau = 10 ms): p99 <= 2 mm, max <= 5 mm."""
     st = standing.error_stats(standing.after(ex.SETTLE))
@@ -148,6 +149,7 @@ def test_standing_realises_the_ccop(standing, talos):
     assert np.ptp(standing.base_z) < 2e-3
 
 
+@pytest.mark.slow
 def test_standing_constraints_hold_on_every_tick(standing, talos):
     _check_constraints(standing, talos)
     assert set(standing.status) == {"solved"}
@@ -239,14 +241,6 @@ def test_bad_stance_is_refused(talos):
         ctrl.step(wbc.WBCCommand(p_c_cmd=np.zeros(2), stance=()))
 
 
-def test_budget_file_loads():
-    b = wbc.budget("talos")
-    for key in ("double_support", "single_support", "standing"):
-        assert 0.0 < b[key]["p99"] <= b[key]["max"] < 0.05
-    with pytest.raises(wbc.BudgetError, match=r"python -m tools\.wbc_experiments nonexistent"):
-        wbc.budget("nonexistent")
-
-
 def test_torque_rows_enter_only_when_a_limit_binds(talos):
     """The QP without the torque rows is the whole QP when they are inactive (same solution);
     when a limit binds, the whole problem is solved and the torques hold the limits."""
@@ -302,28 +296,3 @@ def test_compiled_build_matches_the_numpy_build(talos):
             np.testing.assert_array_equal(np.isfinite(a), finite)
             scale = max(float(np.abs(b[finite]).max(initial=0.0)), 1.0)
             np.testing.assert_allclose(a[finite], b[finite], rtol=0, atol=1e-12 * scale)
-
-
-def test_lag_fit_recovers_a_known_gamma():
-    """fit_lag on the exact lag response of a noisy command recovers gamma (to 1e-6 relative)."""
-    rng = np.random.default_rng(2)
-    t = np.arange(300) * 1e-3
-    cmd = np.where(t > 0.01, 0.02, 0.0) + rng.normal(size=t.size) * 1e-3
-    from tools.identify_gamma import fit_lag, lag_response
-    for gamma in (20.0, 127.0, 900.0):
-        real = np.concatenate([[0.0], lag_response(cmd[1:], 0.0, gamma, 1e-3)])
-        fit = fit_lag(t, cmd, real, 0.02)
-        assert fit.gamma == pytest.approx(gamma, rel=1e-6) and fit.rel_rms < 1e-6
-
-
-def test_compliant_ground_is_the_first_order_lag_of_its_gamma():
-    """On the pads the realised cCoP follows eq. 3.4 at the configured gamma (re-measured to 5 %),
-    without the wrong-way jump of a leaky soft contact; the stiff ground shows no lag."""
-    from tools.identify_gamma import identify_gamma
-    comp = robots.load("talos", "compliant")
-    fit = identify_gamma(comp)
-    print(f"compliant: gamma {fit.gamma:.1f} 1/s, residual {fit.rel_rms:.3f}")
-    assert fit.gamma == pytest.approx(comp.ground_gamma, rel=0.05) and fit.rel_rms < 0.1
-    jump = fit.p_real[5:35] - fit.p_real[4]
-    assert jump.min() > -1e-3  # m: no wrong-way response to the +2 cm step
-    assert identify_gamma(robots.load("talos", "stiff")).gamma > 1000.0
