@@ -21,7 +21,7 @@ and written to ``wbc/budgets/<robot>.json`` under ``"zoh_equivalent"``:
 A calibration is one override dict or a list of them (the budget is then the maximum over the
 runs, and "runs" records each run's own maximum).
 
-    python -m tools.calibrate [--robot talos]
+    python -m tools.calibrate [--robot talos] [--force-lag RATE]
 """
 
 from __future__ import annotations
@@ -124,22 +124,36 @@ def measure_run(robot: str, name: str, overrides: dict, tmp: Path
             summary["cop_realisation"]["max_m"])
 
 
-def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--robot", default="talos", choices=("talos", "g1"))
-    parser.add_argument("--force-lag", type=float, default=0.0,
-                        help="calibrate a force loop lagging at this rate [1/s] instead")
-    args = parser.parse_args()
-    from wbc.budget import budget_path
+def write_zoh(robot: str, calibrations: dict[str, dict | list[dict]], measured: dict) -> Path:
+    """Merge `measured` (calibrate's result) and the calibrations' overrides into the robot's
+    zoh_equivalent and zoh_conditions tables, keeping their other entries and every other key of
+    the budget file (wbc.update_budget); returns the file's path."""
+    from wbc.budget import budget_path, update_budget
+
+    path = budget_path(robot)
+    old = json.loads(path.read_text()) if path.exists() else {}
+    return update_budget(robot, {
+        "zoh_equivalent": {**old.get("zoh_equivalent", {}), **measured},
+        "zoh_conditions": {**old.get("zoh_conditions", {}),
+                           **{k: json.dumps(v) for k, v in calibrations.items()}}})
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m tools.calibrate", description=__doc__.splitlines()[0]
+        + " Runs the MuJoCo calibrations (minutes) and updates the zoh_equivalent and "
+        "zoh_conditions tables of wbc/budgets/<robot>.json, keeping its other entries.")
+    parser.add_argument("--robot", default="talos", choices=("talos", "g1"),
+                        help="robot to calibrate (default talos)")
+    parser.add_argument("--force-lag", type=float, default=0.0, metavar="RATE",
+                        help="calibrate a force loop lagging at RATE [1/s] (Pd->XP on stiff "
+                        "ground) instead of the default calibrations")
+    args = parser.parse_args(argv)
 
     calibrations = force_lag_calibrations(args.force_lag) if args.force_lag else CALIBRATIONS
-    path = budget_path(args.robot)
-    data = json.loads(path.read_text())
-    data.setdefault("zoh_equivalent", {}).update(calibrate(args.robot, calibrations))
-    data.setdefault("zoh_conditions", {}).update(
-        {k: json.dumps(v) for k, v in calibrations.items()})
-    path.write_text(json.dumps(data, indent=2) + "\n")
-    print(json.dumps({k: data["zoh_equivalent"][k] for k in calibrations}, indent=2))
+    measured = calibrate(args.robot, calibrations)
+    write_zoh(args.robot, calibrations, measured)
+    print(json.dumps(measured, indent=2))
     return 0
 
 

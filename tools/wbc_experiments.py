@@ -1,25 +1,32 @@
-"""Closed-loop MuJoCo runs of the WBC under CoM feedback, and the budget they measure.
+"""Closed-loop MuJoCo runs of the WBC under CoM feedback, and the instantaneous budget they measure.
 
 The feedback (every `period` s, zero-order hold, eq. 3.21) is the P->CCdot law
     p_c_cmd = p_c_ref + k (c~ + lam cdot~),  c~ = c - c_ref, cdot~ = cdot - cdot_ref (xy),
 from MuJoCo's true CoM. At every 1 ms step the WBC realises p_c_cmd and the testbed measures the
-realised cCoP from the step's contact forces (wbc.measure). Run
-`python -m tools.wbc_experiments talos` to measure the budget and write wbc/budgets/talos.json.
+realised cCoP from the step's contact forces (wbc.measure).
+
+    python -m tools.wbc_experiments talos   # about 25 s
+
+measures the instantaneous realisation budget (standing, standing under a jumping command, and
+the single-support manoeuvre on each foot: the keys of `measure_budget`) and writes those keys
+into wbc/budgets/talos.json; the file's other keys (the zoh_equivalent and zoh_conditions tables
+of `python -m tools.calibrate`) are kept (wbc.update_budget).
 """
 
 from __future__ import annotations
 
+import argparse
 import json
-import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 
 import mujoco
 import numpy as np
 
 import robots
 from wbc import measure
-from wbc.budget import budget_path
+from wbc.budget import update_budget
 from wbc.controller import WholeBodyController
 from wbc.swing import SwingSample, _quintic, swing_trajectory
 from wbc.types import SIDES, SwingTarget, WBCCommand, WBCConfig
@@ -282,12 +289,15 @@ def single_mask(log: RunLog) -> np.ndarray:
     return np.array([len(s) == 1 for s in log.stance])
 
 
-def write_budget(robot_name: str = "talos") -> dict:
-    """Measure the realisation budget (standing 10 s, single support on each foot) and write it.
+def measure_budget(robot_name: str = "talos") -> dict:
+    """Measure the instantaneous realisation budget (standing 10 s, the same under a jumping
+    command, single support on each foot); returns the budget file's entries it owns.
 
-    Keys: double_support / single_support -> {"max", "p99", "p50"} m; conditions (what was run).
+    Keys: robot, units; double_support / single_support / standing -> {"max", "p99", "p50",
+    "steps"} m; conditions, standing_conditions (what was run).
     """
     robot = robots.load(robot_name)
+    robot_name = robot.name  # an example-robot-data alias measures the canonical robot
     stand = run_standing(robot)
     shaken = run_standing_disturbed(robot)
     ds = [stand.error()[stand.after(SETTLE)]]
@@ -308,8 +318,13 @@ def write_budget(robot_name: str = "talos") -> dict:
            "standing": _stats(standing),
            "standing_conditions": "10 s quiet standing plus 5 s with the command jumping by "
                                   "+-2 cm (random sign per axis) every 10 ms"}
-    budget_path(robot_name).write_text(json.dumps(out, indent=2) + "\n")
     return out
+
+
+def write_budget(robot_name: str, measured: dict) -> Path:
+    """Write `measured` (measure_budget's entries) into robot_name's budget file, keeping its
+    other keys (the zoh tables of tools.calibrate); returns the file's path."""
+    return update_budget(robot_name, measured)
 
 
 def _stats(e: np.ndarray) -> dict:
@@ -317,5 +332,23 @@ def _stats(e: np.ndarray) -> dict:
             "p50": float(np.quantile(e, 0.5)), "steps": int(e.size)}
 
 
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m tools.wbc_experiments",
+        description="Measure the WBC's instantaneous cCoP realisation budget of a robot in "
+                    "MuJoCo (about 25 s) and write its keys into wbc/budgets/<robot>.json; "
+                    "the zoh tables of python -m tools.calibrate are kept.")
+    parser.add_argument("robot", nargs="?", default="talos", choices=robots.available(),
+                        help="robot to measure (default talos)")
+    parser.add_argument("--dry-run", action="store_true",
+                        help="measure and print the budget, write nothing")
+    args = parser.parse_args(argv)
+    measured = measure_budget(args.robot)
+    print(json.dumps(measured, indent=2))
+    if not args.dry_run:
+        print(f"updated {write_budget(measured['robot'], measured)}")
+    return 0
+
+
 if __name__ == "__main__":
-    print(json.dumps(write_budget(sys.argv[1] if len(sys.argv) > 1 else "talos"), indent=2))
+    raise SystemExit(main())
