@@ -1,6 +1,7 @@
 """Cost of one mj_step with the robot standing, with and without mesh collisions.
 
-Run: .venv/bin/python -m bench.bench_robots   (prints us per step, median over N steps)
+Run: .venv/bin/python -m bench.bench_robots [--steps N] [--robot talos]  (prints us per step,
+median over N steps)
 Each step starts from the same standing state (restored before, not timed), held by joint PD.
 Variants: soles only (the default model); URDF collision meshes vs floor; all mesh collisions
 (meshes also against each other: the URDF meshes overlap at the posture, so only the cost is
@@ -9,6 +10,7 @@ meaningful there).
 
 from __future__ import annotations
 
+import argparse
 import time
 
 import mujoco
@@ -39,13 +41,19 @@ def step_cost_us(robot: robots.Robot, n: int = N) -> tuple[float, int]:
 
 
 def main() -> None:
+    ap = argparse.ArgumentParser(prog="python -m bench.bench_robots",
+                                 description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=N, help=f"timed steps per variant (default {N})")
+    ap.add_argument("--robot", action="append", choices=("talos", "g1"),
+                    help="robot to time (repeatable; default talos and g1)")
+    args = ap.parse_args()
     head = ("robot", "ground", "collisions", "us/step", "ncon", "ngeom")
     print("{:6s} {:9s} {:10s} {:>8s} {:>5s} {:>5s}".format(*head))
-    for name in ("talos", "g1"):
+    for name in args.robot or ("talos", "g1"):
         for ground, mesh in (("stiff", "none"), ("compliant", "none"), ("stiff", "floor"),
                              ("stiff", "all")):
             r = robots.load(name, ground, mesh_collisions=mesh)
-            us, ncon = step_cost_us(r)
+            us, ncon = step_cost_us(r, args.steps)
             print(f"{name:6s} {ground:9s} {mesh:10s} {us:8.1f} {ncon:5d} {r.mj_model.ngeom:5d}")
 
 

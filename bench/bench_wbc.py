@@ -25,7 +25,8 @@ def _row(name: str, log: ex.RunLog, skip: int) -> str:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m bench.bench_wbc",
+                                 description=__doc__.splitlines()[0])
     ap.add_argument("--standing", type=float, default=3.0, help="standing duration, s")
     ap.add_argument("--no-single", action="store_true", help="skip the single-support run")
     args = ap.parse_args()

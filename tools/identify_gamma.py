@@ -6,15 +6,20 @@ the true CoM acceleration, wbc.measure) is fitted, over `window` s from just bef
 the exact zero-order-hold response of the first-order lag to the logged command. On the stiff
 ground the WBC realises the command within the 1 ms step (gamma at the fit's upper end); on the
 compliant ground (robots.config: sprung pads) the response is a lag whose rate this measures.
+
+    python -m tools.identify_gamma [--robot talos] [--ground compliant]
 """
 
 from __future__ import annotations
 
+import argparse
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import minimize_scalar
 
+import robots
+from robots.config import GROUNDS
 from tools.wbc_experiments import run_step
 
 GAMMA_MAX = 5000.0  # 1/s, upper end of the fit (5 time constants in one 1 ms step)
@@ -73,3 +78,29 @@ def identify_gamma(robot, amplitude: float = 0.02, t_step: float = 0.8, hold: fl
     w = slice(i0 - 5, i0 + round(window / (t[1] - t[0])))
     return fit_lag(t[w], np.asarray(log.p_c_cmd)[w, 0], np.asarray(log.p_c_real)[w, 0],
                    amplitude)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m tools.identify_gamma",
+        description="Measure a ground's cCoP lag gamma (eq. 3.4) with the WBC in MuJoCo: a "
+                    "commanded cCoP step while standing, fitted as a first-order lag (a few "
+                    "seconds). Prints the fitted gamma beside the one robots.config declares.")
+    parser.add_argument("--robot", default="talos", choices=robots.available(),
+                        help="robot (default talos)")
+    parser.add_argument("--ground", default="compliant", choices=list(GROUNDS),
+                        help="ground (default compliant; stiff shows no lag, gamma near "
+                             f"{GAMMA_MAX:g})")
+    parser.add_argument("--amplitude", type=float, default=0.02, metavar="M",
+                        help="cCoP step, m (default 0.02)")
+    args = parser.parse_args(argv)
+    robot = robots.load(args.robot, args.ground)
+    fit = identify_gamma(robot, amplitude=args.amplitude)
+    declared = "none" if robot.ground_gamma is None else f"{robot.ground_gamma:.1f} 1/s"
+    print(f"{robot.name} on {args.ground}: gamma {fit.gamma:.1f} 1/s (fit residual "
+          f"{fit.rel_rms:.3f} of the step; declared {declared})")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
