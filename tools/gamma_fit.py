@@ -88,7 +88,8 @@ def fit(runs: list[LoggedRun], gammas: np.ndarray) -> GammaFit:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m tools.gamma_fit",
+                                     description=__doc__.splitlines()[0])
     parser.add_argument("runs", nargs="+", type=Path, help="run directories (pdxp logs)")
     parser.add_argument("--gamma-min", type=float, default=20.0, help="1/s (default 20)")
     parser.add_argument("--gamma-max", type=float, default=5000.0, help="1/s (default 5000)")

@@ -65,7 +65,8 @@ def frontier_point(stiffness: float, rate: float, pad_omega: float) -> dict:
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m tools.pad_frontier",
+                                     description=__doc__.splitlines()[0])
     parser.add_argument("--pads", nargs="+", default=list(DEFAULT_PADS),
                         help="stiffness,rate,pad_omega per setting (default: %(default)s)")
     args = parser.parse_args()

@@ -69,9 +69,12 @@ def target_row(raw: dict) -> str:
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--duration", type=float, default=10.0)
-    parser.add_argument("--out", type=Path)
+    parser = argparse.ArgumentParser(prog="python -m tools.source_table",
+                                     description=__doc__.splitlines()[0])
+    parser.add_argument("--duration", type=float, default=10.0,
+                        help="simulated time of each case [s] (default 10)")
+    parser.add_argument("--out", type=Path, help="directory of the case logs (default: a new "
+                        "temporary one, printed at the end)")
     args = parser.parse_args()
     out = args.out or Path(tempfile.mkdtemp(prefix="source-table-"))
     print("| case | target | pc bound [mm] | target bound [mm, mm/s] | target max [mm, mm/s] |"
