@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import ConvexHull, HalfspaceIntersection
 
-from controller.models import CoMModel, Gains, closed_loop
+from controller.models import CoMModel, Gains, closed_loop, input_key
 from controller.mrpi import (
     orthogonal_bounds,
     orthogonal_ratio,
@@ -74,7 +74,7 @@ class Certificate:
 
     @property
     def input_key(self) -> str:
-        return "pc_des" if self.model.model == "pdxp" else "pc"
+        return input_key(self.model.model)
 
 
 def make_certificate(

@@ -20,6 +20,10 @@ from controller.errors import BoundwalkError
 
 MODELS = ("pcc", "px", "pdxp")
 
+# Terms of a brute-force (numeric reference) sum of the series (4.17), used where the analytic
+# bounds are checked independently: the neglected relative tail ~ |q|^N is 1.4e-11 at |q| = 0.995.
+SERIES_TERMS = 5000
+
 STATE_NAMES = {"pcc": ("c", "cdot"), "px": ("xi",), "pdxp": ("xi", "pc")}
 
 
@@ -122,6 +126,37 @@ class Gains:
         return np.array([self.k, self.k * self.lam])
 
 
+def input_key(model: str) -> str:
+    """Key of the input tracking error u~ (4.8): ``pc_des`` for Pd->XP (4.14), else ``pc``."""
+    return "pc_des" if model == "pdxp" else "pc"
+
+
+def dcm(c, cdot, omega: float):
+    """The DCM (capture point) xi = c + cdot / omega of P->CCdot (3.11), for floats or arrays."""
+    return c + cdot / omega
+
+
+def dcm_row(omega: float) -> tuple[float, float]:
+    """Row L with L (c, cdot) = dcm(c, cdot, omega): the DCM as a linear map of the pcc state."""
+    return (1.0, 1.0 / omega)
+
+
+def capture_point(xi, pc, omega: float, gamma: float):
+    """Pd->XP capture point zeta = xi + omega / gamma (xi - p_c): with p_c_des = zeta held, zeta
+    stays constant (the terminal set of the walking MPC, ch. 6)."""
+    return xi + omega / gamma * (xi - pc)
+
+
+def jury_coefficients(det, tr, one=1.0) -> tuple:
+    """Left-hand sides of Jury's conditions (3.46)-(3.48), each > 0 for a Schur-stable 2x2 loop:
+    (1 - det, 1 - tr + det, 1 + tr + det).
+
+    ``det`` and ``tr`` may be floats, or the coefficient vectors of affine functions of the gain
+    (``regions``), in which case ``one`` is the constant 1 in that representation.
+    """
+    return one - det, one - tr + det, one + tr + det
+
+
 def closed_loop(a: np.ndarray, b: np.ndarray, k_row: np.ndarray) -> np.ndarray:
     """A + B K, the tracking-error dynamics of eq. (3.39)."""
     return a + np.outer(b, k_row)
@@ -141,11 +176,12 @@ def jury_violations(a_k: np.ndarray) -> list[str]:
         q = float(a_k[0, 0])
         return [] if abs(q) < 1.0 else [f"|q| < 1 (eq. 3.54/3.55) violated: q = {q:.6g}"]
     det, tr = float(np.linalg.det(a_k)), float(np.trace(a_k))
+    c46, c47, c48 = jury_coefficients(det, tr)
     out = []
-    if not det < 1.0:
+    if not c46 > 0.0:
         out.append(f"q1 q2 < 1 (eq. 3.46) violated: q1 q2 = {det:.6g}")
-    if not det - tr + 1.0 > 0.0:
-        out.append(f"(q1-1)(q2-1) > 0 (eq. 3.47) violated: {det - tr + 1.0:.6g}")
-    if not det + tr + 1.0 > 0.0:
-        out.append(f"(q1+1)(q2+1) > 0 (eq. 3.48) violated: {det + tr + 1.0:.6g}")
+    if not c47 > 0.0:
+        out.append(f"(q1-1)(q2-1) > 0 (eq. 3.47) violated: {c47:.6g}")
+    if not c48 > 0.0:
+        out.append(f"(q1+1)(q2+1) > 0 (eq. 3.48) violated: {c48:.6g}")
     return out

@@ -48,6 +48,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from controller.geometry import hull
+from controller.models import dcm_row, input_key, jury_coefficients
 
 TAIL_RTOL = 1e-10  # relative truncation tail of (4.54)-(4.55) for complex poles
 ROUND_RTOL = 1e-13  # stated floating-point error estimate of the closed forms (not rigorous)
@@ -110,7 +111,7 @@ class Loop:
         a = (a00, a01, a10, a11)
         bb = tuple(np.asarray(b, dtype=float).tolist())
         tr, det = a00 + a11, a00 * a11 - a01 * a10
-        if not (det < 1.0 and 1.0 - tr + det > 0.0 and 1.0 + tr + det > 0.0):
+        if not all(c > 0.0 for c in jury_coefficients(det, tr)):
             raise ValueError(f"a_k: closed loop not Schur stable (Jury 3.46-3.48): {tr=}, {det=}")
         w = {r: _solve((1.0 - r * a00, -r * a01, -r * a10, 1.0 - r * a11), bb) for r in (1, -1)}
         return Loop(a, bb, _matvec(a, bb), w, tr, det, 0.25 * tr * tr - det)
@@ -521,16 +522,12 @@ def state_rows(model: str, omega: float | None = None) -> dict:
     if model == "pcc":
         if omega is None:
             raise ValueError("omega: required for model pcc (DCM row L = [1, 1/omega]) [1/s]")
-        return {"c": (1.0, 0.0), "cdot": (0.0, 1.0), "xi": (1.0, 1.0 / omega)}
+        return {"c": (1.0, 0.0), "cdot": (0.0, 1.0), "xi": dcm_row(omega)}
     if model == "pdxp":
         return {"xi": (1.0, 0.0), "pc": (0.0, 1.0)}
     if model == "px":
         return {"xi": (1.0,)}
     raise ValueError(f"model: unknown {model!r}; valid choices: pcc, px, pdxp")
-
-
-def _input_key(model: str) -> str:
-    return "pc_des" if model == "pdxp" else "pc"
 
 
 def tube_bounds(model: str, a_k, b, k_row, u_peak: float, omega: float | None = None) -> TubeBounds:
@@ -541,7 +538,7 @@ def tube_bounds(model: str, a_k, b, k_row, u_peak: float, omega: float | None = 
     if not (math.isfinite(u_peak) and u_peak >= 0):
         raise ValueError(f"u_peak: must be finite and >= 0, got {u_peak!r}")
     rows = state_rows(model, omega)
-    rows[_input_key(model)] = _as_row(k_row)
+    rows[input_key(model)] = _as_row(k_row)
     if len(rows["xi"]) == 1:
         ev = {k: ratio_with_error(a_k, b, np.array(r)) for k, r in rows.items()}
     else:
@@ -551,7 +548,7 @@ def tube_bounds(model: str, a_k, b, k_row, u_peak: float, omega: float | None = 
         else:
             ev = {k: _ratio_loop(lp, r) for k, r in rows.items()}
     ratios = {k: v[0] for k, v in ev.items()}
-    ratios[_input_key(model)] += 1.0
+    ratios[input_key(model)] += 1.0
     return TubeBounds(model, float(u_peak), ratios, {k: v[1] for k, v in ev.items()})
 
 
@@ -589,7 +586,7 @@ def orthogonal_bounds(model: str, a_k, b, k_row, w_peak: float,
     1-state loop has no direction orthogonal to B: all zero. Total bound: tube_bounds + this.
     """
     rows = state_rows(model, omega)
-    rows[_input_key(model)] = _as_row(k_row)
+    rows[input_key(model)] = _as_row(k_row)
     return {k: orthogonal_ratio(a_k, b, r, w_peak) for k, r in rows.items()}
 
 

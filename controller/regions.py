@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controller.models import CoMModel, Gains, closed_loop, jury_violations
+from controller.models import CoMModel, Gains, closed_loop, jury_coefficients, jury_violations
 
 
 @dataclass(frozen=True)
@@ -59,8 +59,7 @@ def _jury_lines(model: CoMModel, tau: float) -> np.ndarray:
     d2, t2 = det_tr(np.array([0.0, 1.0]))
     det = np.array([d0, d1 - d0, d2 - d0])
     tr = np.array([t0, t1 - t0, t2 - t0])
-    one = np.array([1.0, 0.0, 0.0])
-    return np.array([one - det, one - tr + det, one + tr + det])
+    return np.array(jury_coefficients(det, tr, one=np.array([1.0, 0.0, 0.0])))
 
 
 def stable_region(model: CoMModel, tau: float) -> GainRegion:
