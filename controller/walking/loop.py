@@ -11,7 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controller.walking.mpc import Plan, RobustWalkingMPC
+from controller.walking.mpc import RobustWalkingMPC
+from controller.walking.plan import Plan
 
 
 @dataclass(frozen=True)
