@@ -12,8 +12,7 @@ import json
 import numpy as np
 
 from controller.models import CoMModel, Gains
-from controller.walking.loop import mpc_closed_loop
-from controller.walking.mpc import MPCConfig, RobustWalkingMPC, Tightening
+from controller.walking import MPCConfig, RobustWalkingMPC, Tightening, mpc_closed_loop
 
 
 def run(t_walk: float = 12.0, tau: float = 0.01, u_peak: float = 0.004, seed: int = 0) -> dict:

@@ -35,7 +35,7 @@ from controller.uncertainty import (
     orthogonal_miss,
     u_peak,
 )
-from controller.walking.mpc import Tightening, TighteningError, z_facets
+from controller.walking import Tightening, TighteningError, z_facets
 
 # relative slack for floating-point rounding in the comparisons (the exact plant reaches its
 # bounds to ~1e-15; anything beyond this is a real violation)

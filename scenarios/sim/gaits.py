@@ -15,7 +15,7 @@ from controller.certificate import Certificate, tightening
 from controller.uncertainty import (
     SourceBounds,
 )
-from controller.walking.mpc import (
+from controller.walking import (
     MPCConfig,
     RobustWalkingMPC,
 )
