@@ -1,7 +1,7 @@
 """Robust walking MPC (thesis ch. 6) in closed loop on the exact linear LIP, per axis.
 
-The margins and Z are computed here by brute force (5000 terms of the series, Z as the hull of
-worst-case-sequence end points over many directions), independently of controller.mrpi.
+The margins and Z are computed here by brute force (SERIES_TERMS = 5000 terms of the series, Z as
+the hull of worst-case-sequence end points over many directions), independently of controller.mrpi.
 """
 
 from __future__ import annotations
@@ -12,17 +12,18 @@ import numpy as np
 import pytest
 from scipy.spatial import ConvexHull
 
-from controller.models import CoMModel, Gains, closed_loop, jury_violations
-from controller.walking.loop import mpc_closed_loop
-from controller.walking.mpc import (
+from controller.models import SERIES_TERMS, CoMModel, Gains, closed_loop, jury_violations
+from controller.walking import (
+    GaitTiming,
     MPCConfig,
     MPCError,
     RobustWalkingMPC,
     Tightening,
     TighteningError,
+    mpc_closed_loop,
+    standing_box,
     z_facets,
 )
-from controller.walking.schedule import GaitTiming, standing_box
 
 OMEGA = 3.35
 TAU = 0.02
@@ -32,7 +33,7 @@ MODEL = CoMModel("pcc", OMEGA)
 
 
 def series_and_hull(model: CoMModel, tau: float, gains: Gains, u_peak: float,
-                    n_terms: int = 5000):
+                    n_terms: int = SERIES_TERMS):
     """(terms A_K^i B (n_terms, 2), hull of Z) by direct summation: Z as the hull of the
     worst-case-sequence end points over 720 directions."""
     a, b = model.discretise(tau)
@@ -49,7 +50,8 @@ def series_and_hull(model: CoMModel, tau: float, gains: Gains, u_peak: float,
     return terms, pts, ConvexHull(pts)
 
 
-def brute_force(model: CoMModel, tau: float, gains: Gains, u_peak: float, n_terms: int = 5000):
+def brute_force(model: CoMModel, tau: float, gains: Gains, u_peak: float,
+                n_terms: int = SERIES_TERMS):
     """(Tightening, hull equations of Z) by direct summation."""
     terms, pts, hull = series_and_hull(model, tau, gains, u_peak, n_terms)
     k_row = gains.row(model.model)
@@ -277,7 +279,7 @@ def test_z_facets_inner_polygon():
 
 
 def test_numeric_tightening_matches_brute_force():
-    t = Tightening.numeric(MODEL, TAU, GAINS, U_PEAK, n_terms=5000, n_dirs=720)
+    t = Tightening.numeric(MODEL, TAU, GAINS, U_PEAK, n_terms=SERIES_TERMS, n_dirs=720)
     assert t.pc == pytest.approx(TIGHT.pc, rel=1e-12)
     assert t.c == pytest.approx(TIGHT.c, rel=1e-12)
     assert t.xi == pytest.approx(TIGHT.xi, rel=1e-12)
@@ -352,7 +354,8 @@ PD_MODEL = CoMModel("pdxp", OMEGA, PD_GAMMA)
 PD_GAINS = Gains(k=3.0, lam=-0.2)
 
 
-def brute_force_pdxp(model: CoMModel, tau: float, gains: Gains, u_peak: float, n_terms=5000):
+def brute_force_pdxp(model: CoMModel, tau: float, gains: Gains, u_peak: float,
+                     n_terms=SERIES_TERMS):
     """(Tightening, hull equations of Z) of Pd->XP by direct summation: pc = [0 1] Z,
     xi = [1 0] Z, pc_des = K Z + V."""
     terms, pts, hull = series_and_hull(model, tau, gains, u_peak, n_terms)
@@ -414,7 +417,7 @@ def pd_walk():
 
 def test_pdxp_walk_margins_are_small():
     assert 0.0 < PD_TIGHT.pc < PD_TIGHT.pc_des < 0.01
-    t = Tightening.numeric(PD_MODEL, PD_TAU, PD_GAINS, PD_U_PEAK, n_terms=5000, n_dirs=720)
+    t = Tightening.numeric(PD_MODEL, PD_TAU, PD_GAINS, PD_U_PEAK, n_terms=SERIES_TERMS, n_dirs=720)
     assert t.pc == pytest.approx(PD_TIGHT.pc, rel=1e-12)
     assert t.xi == pytest.approx(PD_TIGHT.xi, rel=1e-12)
     assert t.pc_des == pytest.approx(PD_TIGHT.pc_des, rel=1e-12)
