@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import ConvexHull, HalfspaceIntersection
 
-from controller.models import CoMModel, Gains, closed_loop
+from controller.models import CoMModel, Gains, closed_loop, input_key
 from controller.mrpi import (
     orthogonal_bounds,
     orthogonal_ratio,
@@ -35,7 +35,7 @@ from controller.uncertainty import (
     orthogonal_miss,
     u_peak,
 )
-from controller.walking.mpc import Tightening, TighteningError, z_facets
+from controller.walking import Tightening, TighteningError, z_facets
 
 # relative slack for floating-point rounding in the comparisons (the exact plant reaches its
 # bounds to ~1e-15; anything beyond this is a real violation)
@@ -74,7 +74,7 @@ class Certificate:
 
     @property
     def input_key(self) -> str:
-        return "pc_des" if self.model.model == "pdxp" else "pc"
+        return input_key(self.model.model)
 
 
 def make_certificate(
