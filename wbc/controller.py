@@ -54,7 +54,7 @@ class WholeBodyController:
         self.gravity = np.asarray(pm.gravity.linear, float)
         self.R_base_stand = _base_rotation(robot.q_stand_pin)
         self.modes = {k: ModeQP(k, self.nv, self.nu, self.cfg)
-                      for k in (("left", "right"), ("left",), ("right",))}
+                      for k in (SIDES, SIDES[:1], SIDES[1:])}
         self.kp_fb, self.kd_fb = pd_gains(robot)
         self.failures, self.ticks = 0, 0
         self.limited_solves = 0  # ticks solved with the torque rows (see wbc.qp)

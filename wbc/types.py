@@ -6,7 +6,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-SIDES = ("left", "right")
+from controller.walking.schedule import FEET
+
+SIDES = FEET  # the soles, in the order of every table of ours (one definition: the schedule's)
 
 
 @dataclass(frozen=True)

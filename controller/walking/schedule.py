@@ -316,4 +316,4 @@ class ContactSchedule:
             )
         b = ph.base
         feet = {tm.foot_of(b - 1): self.positions[b - 1], tm.foot_of(b): self.positions[b]}
-        return ContactState(("left", "right"), None, None, None, 0.0, feet, ph)
+        return ContactState(FEET, None, None, None, 0.0, feet, ph)

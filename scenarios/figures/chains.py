@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from controller.models import CoMModel, Gains, closed_loop
+from controller.models import SERIES_TERMS, CoMModel, Gains, closed_loop
 from controller.mrpi import ratio, vertices, worst_case_sequence
 from controller.rakovic import outer_mrpi, segment
 
@@ -23,7 +23,7 @@ U_PEAK = 0.01  # m, disturbance bound of the mRPI figures 4.1-4.2
 def _n_terms(a_k: np.ndarray, rtol: float = 1e-12) -> int:
     """Terms after which the geometric tail of the sums is below ``rtol`` relative."""
     q = float(np.abs(np.linalg.eigvals(a_k)).max())
-    return int(min(5000, max(20, math.ceil(math.log(rtol * (1 - q)) / math.log(q)) + 5)))
+    return int(min(SERIES_TERMS, max(20, math.ceil(math.log(rtol * (1 - q)) / math.log(q)) + 5)))
 
 
 def _generators(a_k: np.ndarray, b: np.ndarray, count: int) -> np.ndarray:

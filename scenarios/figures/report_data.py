@@ -13,6 +13,7 @@ import numpy as np
 
 from controller.certificate import Certificate
 from controller.errors import BoundwalkError
+from controller.models import dcm, input_key
 from scenarios import schema
 from scenarios.runlog.mcap import read_mcap
 from scenarios.runlog.ticks import FEEDBACK_TOPIC, FeedbackTick
@@ -66,14 +67,14 @@ def load_run(run_dir: str | Path) -> dict:
     scenario, ticks, msgs, note = _read(run_dir)
     model, omega = scenario.model, float(scenario.omega)
     rows = Certificate.rows_for(model, omega)
-    input_key = "pc_des" if model == "pdxp" else "pc"
+    key_of_input = input_key(model)
     axes = list(AXES)
     t = np.array([tick.t for tick in ticks], dtype=float)
     t_state = np.append(t, t[-1] + scenario.tau)  # states: every tick and the last next
-    per_axis = {a: _axis(ticks, a, rows, input_key) for a in axes}
+    per_axis = {a: _axis(ticks, a, rows, key_of_input) for a in axes}
     return {"run_dir": run_dir, "scenario": scenario, "model": model, "omega": omega, "note": note,
             "certificate": msgs["/certificate"][0], "t": t, "t_state": t_state, "axes": axes,
-            "per_axis": per_axis, "keys": [*rows, input_key], "input_key": input_key,
+            "per_axis": per_axis, "keys": [*rows, key_of_input], "input_key": key_of_input,
             "supports": msgs.get("/supports", []), "footsteps": msgs.get("/footsteps", [])}
 
 
@@ -127,8 +128,8 @@ def paths(run: dict) -> dict:
     if model == "pcc":
         out["CoM"] = stack(lambda d: d["x"][:, 0])
         out["CoM reference"] = stack(lambda d: d["x_ref"][:, 0])
-        out["DCM"] = stack(lambda d: d["x"][:, 0] + d["x"][:, 1] / omega)
-        out["DCM reference"] = stack(lambda d: d["x_ref"][:, 0] + d["x_ref"][:, 1] / omega)
+        out["DCM"] = stack(lambda d: dcm(d["x"][:, 0], d["x"][:, 1], omega))
+        out["DCM reference"] = stack(lambda d: dcm(d["x_ref"][:, 0], d["x_ref"][:, 1], omega))
     else:
         out["DCM"] = stack(lambda d: d["x"][:, 0])
         out["DCM reference"] = stack(lambda d: d["x_ref"][:, 0])

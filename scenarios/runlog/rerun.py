@@ -17,6 +17,7 @@ import rerun.blueprint as rrb
 
 import robots
 from controller.certificate import Certificate
+from controller.models import dcm, input_key
 from scenarios import schema
 from scenarios.runlog.mcap import read_mcap
 from scenarios.runlog.ticks import FEEDBACK_TOPIC, FeedbackTick
@@ -34,13 +35,13 @@ def _log_errors(rec: rr.RecordingStream, ticks: list[FeedbackTick], cert: dict,
                 scenario: Scenario) -> list[str]:
     times = np.array([t.t for t in ticks])
     rows = Certificate.rows_for(scenario.model, scenario.omega)
-    input_key = "pc_des" if scenario.model == "pdxp" else "pc"
+    key_of_input = input_key(scenario.model)
     names = []
     for axis in AXES:
         x = np.array([t.axes[axis].x for t in ticks])
         x_ref = np.array([t.axes[axis].x_ref for t in ticks])
         errors = {k: (x - x_ref) @ np.array(r) for k, r in rows.items()}
-        errors[input_key] = np.array([t.axes[axis].u - t.axes[axis].u_ref for t in ticks])
+        errors[key_of_input] = np.array([t.axes[axis].u - t.axes[axis].u_ref for t in ticks])
         for key, err in errors.items():
             base = f"errors/{key}_{axis}"
             bound = cert["bounds"][key]
@@ -57,7 +58,7 @@ def _log_errors(rec: rr.RecordingStream, ticks: list[FeedbackTick], cert: dict,
 
 def _dcm(model: str, omega: float, x: list[float]) -> float:
     """The DCM of one axis from the logged state (pcc: c + cdot/omega; px, pdxp: xi)."""
-    return x[0] + x[1] / omega if model == "pcc" else x[0]
+    return dcm(x[0], x[1], omega) if model == "pcc" else x[0]
 
 
 def _log_points(rec: rr.RecordingStream, ticks: list[FeedbackTick], scenario: Scenario) -> None:

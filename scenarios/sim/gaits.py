@@ -12,17 +12,19 @@ import mujoco
 import numpy as np
 
 from controller.certificate import Certificate, tightening
+from controller.models import capture_point, dcm
 from controller.uncertainty import (
     SourceBounds,
 )
 from controller.walking import (
+    FEET,
     MPCConfig,
     RobustWalkingMPC,
 )
 from scenarios.spec import WalkSpec
 from wbc import SwingTarget, swing_trajectory
 
-SIDES = ("left", "right")
+SIDES = FEET  # the soles, in the order every table of ours uses
 
 
 @dataclass
@@ -45,10 +47,10 @@ def capture_input(model, x: np.ndarray) -> np.ndarray:
     """The constant input (2,) whose trajectory from state x (2, n) stays bounded: it comes to
     rest with no divergent component (pcc, px: the DCM; pdxp: xi + omega/gamma (xi - p_c))."""
     if model.model == "pcc":
-        return x[:, 0] + x[:, 1] / model.omega
+        return dcm(x[:, 0], x[:, 1], model.omega)
     if model.model == "px":
         return x[:, 0].copy()
-    return x[:, 0] + model.omega / model.gamma * (x[:, 0] - x[:, 1])
+    return capture_point(x[:, 0], x[:, 1], model.omega, model.gamma)
 
 
 def remove_divergent_mode(model, x: np.ndarray, u: np.ndarray) -> None:

@@ -20,11 +20,12 @@ import numpy as np
 
 import robots
 from controller.feedback import SmithFeedback
+from controller.models import dcm
 from scenarios.progress import Progress
 from scenarios.runlog.mcap import McapLog
 from scenarios.runlog.summary import write_summary
 from scenarios.runlog.ticks import AxisTick, FeedbackTick, Injection
-from scenarios.sim.gaits import StandingGait, WalkingGait, sole_centre
+from scenarios.sim.gaits import SIDES, StandingGait, WalkingGait, sole_centre
 from scenarios.spec import AXES
 from wbc import WBCCommand, WholeBodyController
 from wbc.measure import realised_ccop, soles_only, true_com
@@ -39,7 +40,7 @@ def axis_states(model_name: str, omega: float, c, cdot, pc) -> np.ndarray:
     c, cdot, pc = np.asarray(c[:2]), np.asarray(cdot[:2]), np.asarray(pc[:2])
     if model_name == "pcc":
         return np.column_stack([c, cdot])
-    xi = c + cdot / omega
+    xi = dcm(c, cdot, omega)
     if model_name == "px":
         return xi[:, None]
     return np.column_stack([xi, pc])
@@ -198,9 +199,9 @@ def _at_rest(sim: MujocoRun) -> dict:
     """Final CoM speed and whether the DCM lies inside the soles' support (the rectangle hull of
     the stance soles, exact for feet side by side and aligned)."""
     c, cdot = true_com(sim.robot)
-    xi = c[:2] + cdot[:2] / sim.model.omega
+    xi = dcm(c[:2], cdot[:2], sim.model.omega)
     corners = []
-    for side in ("left", "right"):
+    for side in SIDES:
         centre = sole_centre(sim.robot, side)[:2]
         half = np.array(sim.robot.sole_rectangles[side].half_size)
         corners += [centre - half, centre + half]
