@@ -37,14 +37,14 @@ __all__ = [
 
 _HOME = {
     "BUDGET_MARGIN": "scenarios.budgets",
-    "CheckResult": "scenarios.check",
+    "CheckResult": "scenarios.logcheck",
     "FeedbackTick": "scenarios.runlog.ticks",
     "Scenario": "scenarios.spec",
     "ScenarioError": "scenarios.spec",
     "WBCBudget": "scenarios.budgets",
     "available": "scenarios.catalog",
     "budget_for": "scenarios.budgets",
-    "check": "scenarios.check",
+    "check": "scenarios.logcheck",
     "load": "scenarios.catalog",
     "override": "scenarios.schema",
     "read_feedback": "scenarios.runlog.ticks",

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import robots
 from scenarios import catalog, schema
-from scenarios.check import IncompleteLogError, check, print_table
+from scenarios.logcheck import IncompleteLogError, check, print_table
 from scenarios.runner import run, sweep_dir
 
 __all__ = ["add_commands", "run_scenario"]

@@ -36,7 +36,7 @@ import numpy as np
 from controller.certificate import check_axis
 from scenarios import schema
 from scenarios.budgets import CALIBRATION_TAU, WBCBudget
-from scenarios.check import certificate_of
+from scenarios.logcheck import certificate_of
 from scenarios.runlog import ticks
 from scenarios.runlog.ticks import axis_arrays, read_feedback
 from scenarios.runner import run
