@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controller.models import dcm_row, input_key
+from controller.models import ModelError, dcm_row, input_key
 from controller.series import (
     DIRECT_RTOL,
     RHO_DIRECT,
@@ -94,13 +94,13 @@ def state_rows(model: str, omega: float | None = None) -> dict:
     reported: pcc ``c``, ``cdot``, ``xi`` = c + cdot/omega; px ``xi``; pdxp ``xi``, ``pc``."""
     if model == "pcc":
         if omega is None:
-            raise ValueError("omega: required for model pcc (DCM row L = [1, 1/omega]) [1/s]")
+            raise ModelError("omega: required for model pcc (DCM row L = [1, 1/omega]) [1/s]")
         return {"c": (1.0, 0.0), "cdot": (0.0, 1.0), "xi": dcm_row(omega)}
     if model == "pdxp":
         return {"xi": (1.0, 0.0), "pc": (0.0, 1.0)}
     if model == "px":
         return {"xi": (1.0,)}
-    raise ValueError(f"model: unknown {model!r}; valid choices: pcc, px, pdxp")
+    raise ModelError(f"model: unknown {model!r}; valid choices: pcc, px, pdxp")
 
 
 def tube_bounds(model: str, a_k, b, k_row, u_peak: float, omega: float | None = None) -> TubeBounds:
@@ -109,7 +109,7 @@ def tube_bounds(model: str, a_k, b, k_row, u_peak: float, omega: float | None = 
     The input tracking error u~ = K x~ + u^ (4.8) is bounded by (1 + r_K) u_peak.
     """
     if not (math.isfinite(u_peak) and u_peak >= 0):
-        raise ValueError(f"u_peak: must be finite and >= 0, got {u_peak!r}")
+        raise ModelError(f"u_peak: must be finite and >= 0, got {u_peak!r}")
     rows = state_rows(model, omega)
     rows[input_key(model)] = as_row(k_row)
     if len(rows["xi"]) == 1:

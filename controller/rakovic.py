@@ -38,6 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from controller.geometry import hull
+from controller.models import ModelError
 
 
 @dataclass(frozen=True)
@@ -61,7 +62,7 @@ class Polygon:
     def hrep(self) -> tuple[np.ndarray, np.ndarray]:
         """(F (m, 2), g (m,)) with P = {x : F x <= g}; outward edge normals. Full-dim only."""
         if not self.full_dim:
-            raise ValueError("hrep: polygon has empty interior (segment or point)")
+            raise ModelError("hrep: polygon has empty interior (segment or point)")
         e = np.roll(self.verts, -1, axis=0) - self.verts
         f = np.column_stack((e[:, 1], -e[:, 0]))
         return f, np.einsum("ij,ij->i", f, self.verts)

@@ -43,7 +43,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from controller.models import jury_coefficients
+from controller.models import ModelError, jury_coefficients
 
 TAIL_RTOL = 1e-10  # relative truncation tail of (4.54)-(4.55) for complex poles
 ROUND_RTOL = 1e-13  # stated floating-point error estimate of the closed forms (not rigorous)
@@ -108,7 +108,7 @@ class Loop:
         bb = tuple(np.asarray(b, dtype=float).tolist())
         tr, det = a00 + a11, a00 * a11 - a01 * a10
         if not all(c > 0.0 for c in jury_coefficients(det, tr)):
-            raise ValueError(f"a_k: closed loop not Schur stable (Jury 3.46-3.48): {tr=}, {det=}")
+            raise ModelError(f"a_k: closed loop not Schur stable (Jury 3.46-3.48): {tr=}, {det=}")
         w = {r: _solve((1.0 - r * a00, -r * a01, -r * a10, 1.0 - r * a11), bb) for r in (1, -1)}
         return Loop(a, bb, _matvec(a, bb), w, tr, det, 0.25 * tr * tr - det)
 
@@ -400,7 +400,7 @@ def _direct_sum(lp: Loop, l) -> tuple[float, float]:
     da = abs(d) + dd
     den = 1.0 - ta - da
     if not den > 0.0:
-        raise ValueError(f"_direct_sum: needs |tr| + |det| < 1, got {ta=}, {da=}")
+        raise ModelError(f"_direct_sum: needs |tr| + |det| < 1, got {ta=}, {da=}")
     al = (abs(l[0]), abs(l[1]))
     s_prev = l[0] * b0 + l[1] * b1
     e_prev = _G2 * (al[0] * abs(b0) + al[1] * abs(b1))
@@ -457,7 +457,7 @@ def ratio_with_error(a_k: np.ndarray, b: np.ndarray, l: np.ndarray) -> tuple[flo
     if a_k.shape == (1, 1):
         q = float(a_k[0, 0])
         if not abs(q) < 1.0:
-            raise ValueError(f"a_k: closed loop not stable, |q| = {abs(q)} >= 1 (3.54)")
+            raise ModelError(f"a_k: closed loop not stable, |q| = {abs(q)} >= 1 (3.54)")
         r = abs(float(np.ravel(l)[0]) * float(np.ravel(b)[0])) / (1.0 - abs(q))
         return r, ROUND_RTOL * r
     return _ratio_loop(Loop.of(a_k, b), as_row(l))

@@ -139,12 +139,12 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except (BoundwalkError, OSError) as exc:
-        print(f"boundwalk: {exc}", file=sys.stderr)
-        return 2
     except BrokenPipeError:  # output piped into e.g. `head`: stop quietly
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+    except (BoundwalkError, OSError) as exc:
+        print(f"boundwalk: {exc}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

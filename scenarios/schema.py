@@ -46,7 +46,7 @@ class Field:
             item = Field(float, 0.0, self.lo, self.hi)
             return tuple(item.check(f"{path}[{i}]", v) for i, v in enumerate(value))
         if self.none_when and isinstance(value, int | float) and not isinstance(value, bool) \
-                and (value < 0.0 or (value == 0.0 and self.none_when == "zero")):
+                and (value == 0.0 if self.none_when == "zero" else -1.0 <= value < 0.0):
             return None
         if self.kind is float and isinstance(value, int) and not isinstance(value, bool):
             value = float(value)
@@ -190,6 +190,9 @@ def _check_periods(sc: spec.Scenario) -> None:
     for name in ("t_single", "t_double"):
         _multiple(f"walk.{name}", getattr(sc.walk, name), sc.walk.t_mpc,
                   f"walk.t_mpc = {sc.walk.t_mpc!r} s")
+    if sc.walk.t_start > 0.0:  # the MPC re-plans at multiples of t_mpc from t = 0
+        _multiple("walk.t_start", sc.walk.t_start, sc.walk.t_mpc,
+                  f"walk.t_mpc = {sc.walk.t_mpc!r} s (or 0)")
     low, high = sc.walk.step_width
     if not low <= 1.0 <= high:
         raise ScenarioError(f"walk.step_width: {[low, high]!r} must contain 1 (the initial width)")
@@ -236,8 +239,12 @@ def override(scenario: spec.Scenario, changes: dict[str, Any]) -> spec.Scenario:
     for key, value in changes.items():
         *sections, leaf = key.split(".")
         node = table
-        for section in sections:
+        for i, section in enumerate(sections):
             node = node.setdefault(section, {})
+            if not isinstance(node, dict):
+                tables = ", ".join(k for k, v in SCHEMA.items() if isinstance(v, dict))
+                raise ScenarioError(f"{'.'.join(sections[:i + 1])}: not a section; valid "
+                                    f"sections: {tables}")
         node[leaf] = list(value) if isinstance(value, tuple) else value
     return resolve(table)
 

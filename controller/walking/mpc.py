@@ -190,27 +190,6 @@ class RobustWalkingMPC(QPAssembly):
                     f"Tightening.z_vertices (axis {name}): {nv} states, model has {self.n}"
                 )
 
-    def _build_prediction(self) -> None:
-        """Condensed prediction x_ref(j) = Phi_j x_ref(0) + Gam_j u, as maps X[j] (n, nz)."""
-        a, b = self.model.discretise(self.config.t_mpc)
-        N, nf, n = self.N, self.nf, self.n
-        X = np.zeros((N + 1, n, self.nz))
-        X[0, :, N + nf :] = np.eye(n)
-        for j in range(N):
-            X[j + 1] = a @ X[j]
-            X[j + 1, :, j] += b
-        self._X = X
-        w = self.model.omega
-        if self.model.model == "pcc":
-            self._vel = X[1:, 1, :]  # cdot(j), j = 1..N
-            self._com = X[:, 0, :]
-            self._term = X[N, 0, :] + X[N, 1, :] / w
-        else:
-            self._vel = (X[1:, 0, :] - X[:-1, 0, :]) / self.config.t_mpc
-            self._com = np.zeros((0, self.nz))
-            g = float(self.model.gamma)
-            self._term = X[N, 0, :] + w / g * (X[N, 0, :] - X[N, 1, :])
-
     # ---------------------------------------------------------------- commands
     def set_velocity(self, vx: float, vy: float = 0.0) -> None:
         """Commanded CoM velocity [m/s] (ignored once stopped)."""
@@ -229,31 +208,6 @@ class RobustWalkingMPC(QPAssembly):
         elif ph.kind in ("single", "double"):
             self.timing.stop_step = ph.step
 
-
-    def _check_tightening(self) -> None:
-        cfg = self.config
-        for ax, (t, name) in enumerate(zip(self.tight, "xy", strict=True)):
-            h = self.half[ax]
-            checks = [("cCoP", t.pc), ("DCM (terminal)", max(t.pc, t.xi))]
-            if self.model.model == "pdxp":
-                checks += [("desired cCoP", t.pc_des), ("capture point (terminal)", t.pc_des)]
-            for what, bound in checks:
-                if bound >= h:
-                    raise TighteningError(
-                        f"{what} tracking-error bound {bound:.4g} m (axis {name}) >= foot half-size"
-                        f" {h:.4g} m (foot {cfg.foot_size[0]:.3g} x {cfg.foot_size[1]:.3g} m): the "
-                        "tightened support P - (KZ + V) is empty; reduce the declared uncertainty"
-                    )
-            if self.model.model == "pcc" and t.c >= cfg.com_max[ax]:
-                raise TighteningError(
-                    f"CoM tracking-error bound {t.c:.4g} m (axis {name}) >= kinematic limit "
-                    f"com_max {cfg.com_max[ax]:.4g} m: the tightened CoM set is empty"
-                )
-            nv = np.asarray(t.z_vertices).shape[1]
-            if nv != self.n:
-                raise MPCError(
-                    f"Tightening.z_vertices (axis {name}): {nv} states, model has {self.n}"
-                )
 
     # ---------------------------------------------------------------- solve
     def solve(

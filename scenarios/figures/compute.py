@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from controller.errors import BoundwalkError
 from controller.models import CoMModel, Gains, closed_loop
 from controller.mrpi import ratio
 from controller.optimal import optimal_gains
@@ -107,7 +108,7 @@ def gains_for_poles(model: CoMModel, tau: float, q1: complex, q2: complex) -> Ga
     gains = place_poles(model, tau, q1, q2)
     region = stable_region(model, tau)
     if gains.k <= 0.0 or not region.contains(gains):
-        raise ValueError(f"poles {q1}, {q2}: the placed gains {gains} are outside the region")
+        raise BoundwalkError(f"poles {q1}, {q2}: the placed gains {gains} are outside the region")
     return gains
 
 

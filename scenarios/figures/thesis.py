@@ -34,6 +34,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from controller.errors import BoundwalkError
 from scenarios.figures import compute
 from scenarios.figures.compute import DEFAULT_OMEGA, GAMMA, GRID, TAU_MAPS, Context, FigureData
 from scenarios.runlog.mcap import jsonable
@@ -96,7 +97,7 @@ def make_figures(out_dir: str | Path, omega: float = DEFAULT_OMEGA, tau: float =
     names = list(FIGURES) if not only else list(only)
     unknown = [n for n in names if n not in FIGURES]
     if unknown:
-        raise ValueError(f"figure: unknown {unknown}; valid choices: {', '.join(FIGURES)}")
+        raise BoundwalkError(f"figure: unknown {unknown}; valid choices: {', '.join(FIGURES)}")
     ctx = Context(omega=float(omega), tau=float(tau), gamma=float(gamma), grid=int(grid))
     paths: list[Path] = []
     for name in names:

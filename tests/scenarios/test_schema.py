@@ -90,3 +90,15 @@ def test_dumps_writes_every_field_that_has_a_value():
     table = tomllib.loads(schema.dumps(sc))
     assert table["walk"]["stop_at"] == 3.3 and table["sweep_tau"] == [0.01, 0.02]
     assert "omega" not in table and "wbc_budget" not in table["certificate"]
+
+
+def test_out_of_range_values_are_refused_not_read_as_none():
+    with pytest.raises(schema.ScenarioError, match=r"^omega: -3\.0 outside the valid range"):
+        schema.resolve({"omega": -3.0})
+    with pytest.raises(schema.ScenarioError, match=r"^walk\.stop_at: -5\.0 outside the valid"):
+        schema.resolve({"walk": {"stop_at": -5.0}})
+    with pytest.raises(schema.ScenarioError, match=r"^walk\.t_start: 0\.55 must be a multiple"):
+        schema.resolve({"walk": {"t_start": 0.55}})
+    assert schema.resolve({"walk": {"t_start": 0.0}}).walk.t_start == 0.0
+    with pytest.raises(schema.ScenarioError, match=r"^duration: not a section; valid sections"):
+        schema.override(schema.resolve({}), {"duration.x": 1.0})
