@@ -11,7 +11,18 @@ An unknown robot, ground or mesh_collisions raises :class:`RobotError` (a
 gamma is measured with the WBC: ``python -m tools.identify_gamma``.
 """
 
+from typing import Any
+
+from robots.config import available
 from robots.errors import RobotError
-from robots.robot import Robot, SoleRectangle, available, load
 
 __all__ = ["Robot", "RobotError", "SoleRectangle", "available", "load"]
+
+
+def __getattr__(name: str) -> Any:
+    # MuJoCo and Pinocchio load with the first robot, not with `import robots`
+    if name in ("Robot", "SoleRectangle", "load"):
+        from robots import robot
+
+        return getattr(robot, name)
+    raise AttributeError(f"module 'robots' has no attribute {name!r}")

@@ -164,6 +164,12 @@ ROBOTS: dict[str, RobotConfig] = {"talos": TALOS, "g1": G1}
 # Accepted aliases (example-robot-data names).
 ALIASES: dict[str, str] = {"talos_reduced": "talos", "g1_29dof": "g1"}
 
+
+def available() -> list[str]:
+    """Names accepted by ``robots.load`` (canonical names first, then example-robot-data
+    aliases)."""
+    return [*ROBOTS, *ALIASES]
+
 # Stiff: timeconst 0.005 s (5 h; MuJoCo needs >= 2 h), critically damped, impedance rising from
 # 0.99 at first touch to 0.9999 at 1 mm penetration. MuJoCo applies that fraction of the rigid
 # constraint force at once, so the realised cCoP follows the WBC within the step. Measured with the

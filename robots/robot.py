@@ -8,7 +8,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
-from robots.config import ALIASES, GROUNDS, ROBOTS, RobotConfig, SoleConfig
+from robots.config import ALIASES, GROUNDS, ROBOTS, RobotConfig, SoleConfig, available
 from robots.errors import RobotError
 from robots.maps import JointMap
 from robots.mjmodel import FLOOR, VisualMesh, build_spec, sole_geom_name, sole_site_name
@@ -95,11 +95,6 @@ class Robot:
         q = self.q_stand_pin if q_pin is None else q_pin
         self.mj_data.qpos[:] = self.q_pin_to_mj(q)
         mujoco.mj_forward(self.mj_model, self.mj_data)
-
-
-def available() -> list[str]:
-    """Names accepted by `load` (canonical names first, then example-robot-data aliases)."""
-    return [*ROBOTS, *ALIASES]
 
 
 def _config(name: str) -> RobotConfig:

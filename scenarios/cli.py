@@ -16,7 +16,6 @@ import numpy as np
 from controller.errors import BoundwalkError
 from controller.models import CoMModel, Gains, ModelError, closed_loop, jury_violations
 from controller.mrpi import tube_bounds, vertices
-from controller.optimal import optimal_gains
 from controller.uncertainty import SourceBounds, u_peak
 
 
@@ -98,6 +97,8 @@ def cmd_bounds(args: argparse.Namespace) -> int:
 
 
 def cmd_gains(args: argparse.Namespace) -> int:
+    from controller.optimal import optimal_gains  # scipy.optimize: only for this command
+
     model = _model(args)
     sources = _sources(args, model)
     best = optimal_gains(model, args.tau, sources)

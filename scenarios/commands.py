@@ -11,8 +11,6 @@ from pathlib import Path
 
 import robots
 from scenarios import catalog, schema
-from scenarios.logcheck import IncompleteLogError, check, print_table
-from scenarios.runner import run, sweep_dir
 
 __all__ = ["add_commands", "run_scenario"]
 
@@ -22,6 +20,9 @@ def run_scenario(name_or_path: str, out: str | None, quiet: bool, overrides: dic
 
     ``overrides``: field -> value (dotted for a section); None values are ignored.
     """
+    from scenarios.logcheck import print_table  # the runner loads the simulation stack
+    from scenarios.runner import run, sweep_dir
+
     changes = {k: v for k, v in overrides.items() if v is not None}
     scenario = schema.override(catalog.load(name_or_path), changes)
     stamp = time.strftime("%Y%m%d-%H%M%S")
@@ -42,6 +43,8 @@ def check_log(run_dir: Path) -> int:
 
     A sweep directory (sub-runs ``tau-*``) is checked run by run; it fails if any fails.
     """
+    from scenarios.logcheck import check, print_table
+
     results = check(run_dir)
     sweep = len(results) > 1 or next(iter(results)) != Path(run_dir).name
     for name, result in results.items():
@@ -80,6 +83,8 @@ def _list() -> int:
 
 
 def _check(args: argparse.Namespace) -> int:
+    from scenarios.logcheck import IncompleteLogError
+
     try:
         return check_log(args.run_dir)
     except IncompleteLogError as exc:

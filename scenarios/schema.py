@@ -16,12 +16,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import robots
 from controller.models import MODELS
-from robots.config import GROUNDS
+from robots.config import GROUNDS, available
 from scenarios import spec
-from scenarios.sim.injection import PROFILES
-from scenarios.spec import ScenarioError
+from scenarios.spec import PROFILES, ScenarioError
 
 
 @dataclass(frozen=True)
@@ -76,7 +74,7 @@ def _schema() -> dict[str, Any]:
         "name": Field(str, "unnamed", doc="scenario name"),
         "description": Field(str, "", doc="one line shown by `boundwalk list`"),
         "plant": Field(str, "mujoco", choices=("linear", "mujoco"), doc="exact LIP or MuJoCo"),
-        "robot": Field(str, "talos", choices=tuple(robots.available()), doc="robot (sets omega)"),
+        "robot": Field(str, "talos", choices=tuple(available()), doc="robot (sets omega)"),
         "ground": Field(str, "stiff", choices=tuple(GROUNDS), doc="contact model"),
         "model": Field(str, "pcc", choices=MODELS, doc="CoM model of the feedback"),
         "omega": _optional("1/s; absent or 0: the robot's sqrt(g / c_z)", 20.0),

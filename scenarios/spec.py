@@ -17,6 +17,7 @@ from controller.errors import BoundwalkError
 
 __all__ = [
     "AXES",
+    "PROFILES",
     "CertificateSpec",
     "DelaySpec",
     "EstimationSpec",
@@ -31,6 +32,8 @@ __all__ = [
 ]
 
 AXES = ("x", "y")  # the two horizontal axes, independent and identical (DESIGN.md)
+# the injection profiles of a source (scenarios.sim.injection.profile_values says what each is)
+PROFILES = ("none", "uniform", "extreme", "square", "random-extreme", "wcs")
 
 
 class ScenarioError(BoundwalkError):

@@ -19,9 +19,7 @@ import numpy as np
 from controller.certificate import Certificate
 from controller.linear import Injected, worst_case_injection
 from controller.models import CoMModel
-from scenarios.spec import AXES, Scenario, ScenarioError
-
-PROFILES = ("none", "uniform", "extreme", "square", "random-extreme", "wcs")
+from scenarios.spec import AXES, PROFILES, Scenario, ScenarioError
 
 
 def profile_values(

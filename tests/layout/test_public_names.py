@@ -28,3 +28,15 @@ def test_every_public_name_resolves_and_none_is_shadowed_by_a_submodule(package)
     for name in pkg.__all__:
         value = getattr(pkg, name)
         assert name in documented_modules or not inspect.ismodule(value), f"{package}.{name}"
+
+
+def test_building_the_cli_loads_no_simulation_or_drawing_stack():
+    import subprocess
+    import sys
+
+    code = ("import sys, scenarios.cli as c; c.build_parser(); import robots, scenarios; "
+            "print(' '.join(m for m in ('mujoco', 'pinocchio', 'numba', 'rerun', 'matplotlib') "
+            "if m in sys.modules))")
+    loaded = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                            check=True).stdout.split()
+    assert loaded == []
