@@ -14,13 +14,13 @@ import sys
 import numpy as np
 
 from controller.errors import BoundwalkError
-from controller.models import CoMModel, Gains, ModelError, closed_loop, jury_violations
+from controller.models import MODELS, CoMModel, Gains, ModelError, closed_loop, jury_violations
 from controller.mrpi import tube_bounds, vertices
 from controller.uncertainty import SourceBounds, u_peak
 
 
 def _add_system_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--model", required=True, choices=("pcc", "px", "pdxp"), help="CoM system")
+    p.add_argument("--model", required=True, choices=MODELS, help="CoM system")
     p.add_argument("--omega", type=float, required=True, help="natural frequency [1/s]")
     p.add_argument("--tau", type=float, required=True, help="feedback period [s]")
     p.add_argument("--gamma", type=float, help="CoP lag of eq. 3.4 [1/s] (pdxp)")

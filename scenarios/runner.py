@@ -24,7 +24,7 @@ from scenarios.progress import Progress
 from scenarios.runlog.mcap import McapLog
 from scenarios.runlog.rerun import write_rrd
 from scenarios.runlog.summary import write_summary
-from scenarios.runlog.ticks import AxisTick, FeedbackTick, Injection
+from scenarios.runlog.ticks import FEEDBACK_TOPIC, AxisTick, FeedbackTick, Injection
 from scenarios.sim.context import RunContext
 from scenarios.sim.injection import inject
 from scenarios.spec import AXES, Scenario, ScenarioError
@@ -139,7 +139,7 @@ def run_linear(ctx: RunContext, out: Path, mcap: McapLog, progress: Progress) ->
         axis_logs[axis] = {"x": log.x, "x_ref": log.x_ref, "u_cmd": log.u_cmd,
                            "u": log.u_eff, "u_ref": log.u_ref}
     for i in range(ctx.n_ticks):
-        mcap.write("/feedback", i * ctx.tau, _linear_tick(ctx, i, axis_logs).to_message(),
+        mcap.write(FEEDBACK_TOPIC, i * ctx.tau, _linear_tick(ctx, i, axis_logs).to_message(),
                    raw=True)
         progress.update((i + 1) * ctx.tau)
     elapsed = time.perf_counter() - wall

@@ -24,7 +24,7 @@ from controller.models import dcm
 from scenarios.progress import Progress
 from scenarios.runlog.mcap import McapLog
 from scenarios.runlog.summary import write_summary
-from scenarios.runlog.ticks import AxisTick, FeedbackTick, Injection
+from scenarios.runlog.ticks import FEEDBACK_TOPIC, AxisTick, FeedbackTick, Injection
 from scenarios.sim.gaits import SIDES, StandingGait, WalkingGait, sole_centre
 from scenarios.spec import AXES
 from wbc import WBCCommand, WholeBodyController
@@ -389,7 +389,7 @@ def _write_feedback(sim: MujocoRun, i: int) -> None:
                                                            inj["est"][i]),
                            pc_realised=sim.pc_last[j])
     tick = FeedbackTick(i, i * sim.ctx.tau, axes)
-    sim.mcap.write("/feedback", tick.t, tick.to_message(), raw=True)
+    sim.mcap.write(FEEDBACK_TOPIC, tick.t, tick.to_message(), raw=True)
 
 
 def _log_poses(sim: MujocoRun, t: float) -> None:
