@@ -1,6 +1,8 @@
 # Both targets create .venv and install the pinned dependencies on first use.
 PY := .venv/bin/python
 STAMP := .venv/.installed
+# the project's own folders: a scratch file elsewhere in the tree does not fail the tests
+LINTED := controller wbc robots scenarios tools bench tests
 
 .PHONY: demo test lint bench clean
 
@@ -14,7 +16,7 @@ demo: $(STAMP)
 	$(PY) -m scenarios.demo
 
 test: $(STAMP)
-	$(PY) -m ruff check .
+	$(PY) -m ruff check $(LINTED)
 	$(PY) -m pytest -q
 
 bench: $(STAMP)

@@ -5,6 +5,7 @@ Benchmarks report times; they assert nothing (timed unit tests would be flaky on
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import runpy
@@ -34,12 +35,18 @@ def closed_loop(repeats: int = 3) -> None:
     print(json.dumps(timings[len(timings) // 2], indent=2))
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m bench.run",
+                                     description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=3,
+                        help="closed-loop walks to time (default 3)")
+    args = parser.parse_args(argv)
     for name in BENCHES:
         print(f"== {name}", flush=True)
+        sys.argv = [name]  # each benchmark parses its own (empty) command line
         runpy.run_module(name, run_name="__main__")
     print("== closed loop", flush=True)
-    closed_loop()
+    closed_loop(args.repeats)
     return 0
 
 
