@@ -236,3 +236,16 @@ def tightening(cert: Certificate, sources: SourceBounds) -> Tightening:
         z = shrink_polygon(z, box)
     return Tightening(pc=cert.bounds["pc"], c=cert.bounds.get("c", 0.0),
                       xi=cert.bounds["xi"], z_vertices=z, pc_des=cert.bounds.get("pc_des"))
+
+
+def estimation_fit(cert: Certificate, sources: SourceBounds) -> float:
+    """How much of Z the Smith-predicted estimation error box E takes: max over Z's facets of
+    |f|.E / g (dimensionless). Below 1, Z ⊖ E is non-empty and the MPC's initial constraint can be
+    kept whatever the estimation error (``shrink_polygon``); at 1 or more it cannot."""
+    box = estimation_box(cert, sources)
+    if not np.any(box > 0.0):
+        return 0.0
+    a, b = cert.model.discretise(cert.tau)
+    a_k = closed_loop(a, b, cert.gains.row(cert.model.model))
+    f, g = z_facets(vertices(a_k, b, cert.u_peak), max_facets=64)
+    return float(np.max(np.abs(f) @ box / g))

@@ -130,10 +130,12 @@ def _add_run_commands(sub) -> None:
     from scenarios.commands import add_commands
     from scenarios.figures.report import add_commands as add_report
     from scenarios.figures.thesis import add_commands as add_figures
+    from scenarios.requirements_cli import add_commands as add_requirements
 
     add_commands(sub)
     add_figures(sub)
     add_report(sub)
+    add_requirements(sub)
 
 
 def main(argv: list[str] | None = None) -> int:

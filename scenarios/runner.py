@@ -8,12 +8,13 @@ A run that dies leaves the log of everything up to the failure.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import time
 from pathlib import Path
 
 import robots
-from controller.certificate import make_certificate, w_perp_bound
+from controller.certificate import Certificate, make_certificate, w_perp_bound
 from controller.linear import Injected, simulate
 from controller.models import CoMModel, Gains
 from controller.optimal import optimal_gains
@@ -29,17 +30,25 @@ from scenarios.sim.context import RunContext
 from scenarios.sim.injection import inject
 from scenarios.spec import AXES, Scenario, ScenarioError
 
-__all__ = ["prepare", "resolved_scenario", "run", "source_bounds"]
+__all__ = ["certify", "prepare", "resolved_scenario", "run", "source_bounds"]
 
 LINEAR_W_PERP = 1e-13  # m; rounding of mm-scale states is ~1e-17 (and the bounds carry it)
+
+
+@functools.cache
+def robot_constants(robot_name: str, ground: str) -> tuple[float, float | None]:
+    """The robot's omega [1/s] (sqrt(g / c_z) at its standing posture) and its ground's
+    identified cCoP lag gamma [1/s] (None on stiff ground); compiled once per process."""
+    robot = robots.load(robot_name, ground=ground)
+    return robot.omega, robot.ground_gamma
 
 
 def _robot_omega_gamma(scenario: Scenario) -> tuple[float, float | None]:
     omega, gamma = scenario.omega, scenario.gamma or scenario.force_lag
     if omega is None or (scenario.model == "pdxp" and gamma is None):
-        robot = robots.load(scenario.robot, ground=scenario.ground)
-        omega = omega or robot.omega
-        gamma = gamma or robot.ground_gamma
+        robot_omega, robot_gamma = robot_constants(scenario.robot, scenario.ground)
+        omega = omega or robot_omega
+        gamma = gamma or robot_gamma
     if scenario.model == "pdxp" and gamma is None:
         raise ScenarioError(
             f"gamma: model pdxp needs gamma > 0, and ground {scenario.ground!r} has none")
@@ -76,6 +85,14 @@ def prepare(scenario: Scenario, w_perp_peak: float = LINEAR_W_PERP,
 
     ``budget`` replaces the robot's measured WBC budget (tools.calibrate, which measures it).
     """
+    model, sources, cert = certify(scenario, w_perp_peak, budget)
+    return RunContext(scenario, model, sources, cert, inject(scenario, cert, scenario.n_ticks))
+
+
+def certify(scenario: Scenario, w_perp_peak: float = LINEAR_W_PERP,
+            budget: WBCBudget | None = None) -> tuple[CoMModel, SourceBounds, Certificate]:
+    """The model, the declared sources (the WBC budget in ``extra_u_peak``) and the certificate
+    (gains, u_peak 3.36, bounds 4.9-4.14) a run of ``scenario`` would use."""
     omega, gamma = _robot_omega_gamma(scenario)
     model = CoMModel(scenario.model, omega, gamma if scenario.model == "pdxp" else None)
     sources = source_bounds(scenario, model)
@@ -102,7 +119,7 @@ def prepare(scenario: Scenario, w_perp_peak: float = LINEAR_W_PERP,
         w_perp = declared.w_perp
     if w_perp != w_perp_peak:  # the bounds cover the declared residual (make_certificate)
         cert = make_certificate(model, scenario.tau, gains, sources, w_perp)
-    return RunContext(scenario, model, sources, cert, inject(scenario, cert, scenario.n_ticks))
+    return model, sources, cert
 
 
 def resolved_scenario(ctx: RunContext) -> Scenario:

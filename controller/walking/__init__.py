@@ -15,11 +15,13 @@ from __future__ import annotations
 
 from controller.walking.config import (
     Footstep,
+    Margin,
     MPCConfig,
     MPCError,
     MPCWeights,
     Tightening,
     TighteningError,
+    tightening_margins,
     z_facets,
 )
 from controller.walking.loop import LoopTick, mpc_closed_loop
@@ -47,6 +49,7 @@ __all__ = [
     "MPCConfig",
     "MPCError",
     "MPCWeights",
+    "Margin",
     "Phase",
     "Plan",
     "RobustWalkingMPC",
@@ -57,5 +60,6 @@ __all__ = [
     "mpc_closed_loop",
     "other_foot",
     "standing_box",
+    "tightening_margins",
     "z_facets",
 ]

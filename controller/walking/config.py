@@ -295,3 +295,35 @@ class Footstep:
     foot: str
     position: np.ndarray
     t_land: float
+
+
+@dataclass(frozen=True)
+class Margin:
+    """One constraint the tightened MPC needs non-empty: ``bound`` < ``limit`` [m] on ``axis``."""
+
+    what: str
+    axis: str
+    bound: float
+    limit: float
+
+    @property
+    def slack(self) -> float:
+        """limit - bound [m]; the constraint set is empty when it is <= 0."""
+        return self.limit - self.bound
+
+
+def tightening_margins(model: str, tight: tuple[Tightening, Tightening],
+                       config: MPCConfig) -> list[Margin]:
+    """Every margin the robust MPC (ch. 6) needs per axis: the cCoP and the terminal DCM inside
+    the foot shrunk by their bounds (P - (KZ + V)), for Pd->XP the desired cCoP and the capture
+    point too, and for P->CCdot the CoM inside its kinematic box shrunk by Z's CoM bound."""
+    out = []
+    for ax, (t, name) in enumerate(zip(tight, "xy", strict=True)):
+        h = 0.5 * float(config.foot_size[ax])
+        checks = [("cCoP", t.pc), ("DCM (terminal)", max(t.pc, t.xi))]
+        if model == "pdxp":
+            checks += [("desired cCoP", t.pc_des), ("capture point (terminal)", t.pc_des)]
+        out += [Margin(what, name, float(bound), h) for what, bound in checks]
+        if model == "pcc":
+            out.append(Margin("CoM", name, float(t.c), float(config.com_max[ax])))
+    return out

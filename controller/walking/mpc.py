@@ -76,6 +76,7 @@ from controller.walking.config import (
     Tightening,
     TighteningError,
     check_walking_model,
+    tightening_margins,
     z_facets,
 )
 from controller.walking.plan import Plan
@@ -167,23 +168,20 @@ class RobustWalkingMPC(QPAssembly):
 
     def _check_tightening(self) -> None:
         cfg = self.config
-        for ax, (t, name) in enumerate(zip(self.tight, "xy", strict=True)):
-            h = self.half[ax]
-            checks = [("cCoP", t.pc), ("DCM (terminal)", max(t.pc, t.xi))]
-            if self.model.model == "pdxp":
-                checks += [("desired cCoP", t.pc_des), ("capture point (terminal)", t.pc_des)]
-            for what, bound in checks:
-                if bound >= h:
-                    raise TighteningError(
-                        f"{what} tracking-error bound {bound:.4g} m (axis {name}) >= foot half-size"
-                        f" {h:.4g} m (foot {cfg.foot_size[0]:.3g} x {cfg.foot_size[1]:.3g} m): the "
-                        "tightened support P - (KZ + V) is empty; reduce the declared uncertainty"
-                    )
-            if self.model.model == "pcc" and t.c >= cfg.com_max[ax]:
+        for m in tightening_margins(self.model.model, self.tight, cfg):
+            if m.slack > 0.0:
+                continue
+            if m.what == "CoM":
                 raise TighteningError(
-                    f"CoM tracking-error bound {t.c:.4g} m (axis {name}) >= kinematic limit "
-                    f"com_max {cfg.com_max[ax]:.4g} m: the tightened CoM set is empty"
+                    f"CoM tracking-error bound {m.bound:.4g} m (axis {m.axis}) >= kinematic limit "
+                    f"com_max {m.limit:.4g} m: the tightened CoM set is empty"
                 )
+            raise TighteningError(
+                f"{m.what} tracking-error bound {m.bound:.4g} m (axis {m.axis}) >= foot half-size"
+                f" {m.limit:.4g} m (foot {cfg.foot_size[0]:.3g} x {cfg.foot_size[1]:.3g} m): the "
+                "tightened support P - (KZ + V) is empty; reduce the declared uncertainty"
+            )
+        for t, name in zip(self.tight, "xy", strict=True):
             nv = np.asarray(t.z_vertices).shape[1]
             if nv != self.n:
                 raise MPCError(
