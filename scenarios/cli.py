@@ -1,7 +1,8 @@
 """The ``boundwalk`` command line: bounds, gains, scenario runs, checks and views.
 
-Exit codes: 0 success; 1 a check found a violation; 2 bad input, unstable gains, or an unreadable
-log. Errors are one line on stderr naming the field and its valid range.
+Exit codes (:mod:`scenarios.exits`, stated in each command's --help): 0 pass; 1 a violation or a
+fall; 2 bad input, unstable gains, a crashed run, or a bad, incomplete or mismatched log; 130
+interrupted. Errors are one line on stderr naming the field or path and what is valid.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from controller.errors import BoundwalkError
 from controller.models import MODELS, CoMModel, Gains, ModelError, closed_loop, jury_violations
 from controller.mrpi import tube_bounds, vertices
 from controller.uncertainty import SourceBounds, u_peak
+from scenarios import exits
 
 
 def _add_system_args(p: argparse.ArgumentParser) -> None:
@@ -109,15 +111,18 @@ def cmd_gains(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="boundwalk", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="boundwalk", description=__doc__.splitlines()[0],
+                                     epilog=exits.EPILOG)
     sub = parser.add_subparsers(dest="command", required=True)
-    p = sub.add_parser("bounds", help="certified tracking-error bounds for given gains")
+    p = sub.add_parser("bounds", help="certified tracking-error bounds for given gains",
+                       epilog=exits.EPILOG)
     _add_system_args(p)
     p.add_argument("--k", type=float, help="gain k of eq. 3.34")
     p.add_argument("--lam", type=float, default=0.0, help="gain lam of eq. 3.34")
     _add_source_args(p, allow_u_peak=True)
     p.set_defaults(func=cmd_bounds)
-    p = sub.add_parser("gains", help="optimal gains minimising the cCoP bound (ch. 5)")
+    p = sub.add_parser("gains", help="optimal gains minimising the cCoP bound (ch. 5)",
+                       epilog=exits.EPILOG)
     _add_system_args(p)
     _add_source_args(p, allow_u_peak=False)
     p.set_defaults(func=cmd_gains)
@@ -144,8 +149,20 @@ def main(argv: list[str] | None = None) -> int:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
     except (BoundwalkError, OSError) as exc:
-        print(f"boundwalk: {exc}", file=sys.stderr)
-        return 2
+        print(f"boundwalk: {_one_line(exc)}", file=sys.stderr)
+        return exits.BAD_INPUT
+    except KeyboardInterrupt:  # outside a run's loop (which stops at a tick by itself)
+        print("boundwalk: interrupted", file=sys.stderr)
+        return exits.INTERRUPTED
+
+
+def _one_line(exc: BaseException) -> str:
+    """The error as one line: an OSError as 'path: reason' (Python's '[Errno 2] ...' form says
+    less), anything else as its message."""
+    if isinstance(exc, OSError) and exc.strerror:
+        where = exc.filename if exc.filename2 is None else f"{exc.filename} -> {exc.filename2}"
+        return f"{where}: {exc.strerror}" if where is not None else exc.strerror
+    return " ".join(str(exc).split())
 
 
 if __name__ == "__main__":

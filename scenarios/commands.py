@@ -1,4 +1,4 @@
-"""Scenario commands of the CLI: list, run, check, view."""
+"""Scenario commands of the CLI: list, run, check, recover, view."""
 
 from __future__ import annotations
 
@@ -10,13 +10,14 @@ import tomllib
 from pathlib import Path
 
 import robots
-from scenarios import catalog, schema
+from scenarios import catalog, exits, schema
 
 __all__ = ["add_commands", "run_scenario"]
 
 
-def run_scenario(name_or_path: str, out: str | None, quiet: bool, overrides: dict) -> int:
-    """Run a scenario, print its check table; exit 0 when it passed, 1 when not.
+def run_scenario(name_or_path: str, out: str | None, quiet: bool, overrides: dict,
+                 force: bool = False) -> int:
+    """Run a scenario, print its check table; the exit code (:mod:`scenarios.exits`).
 
     ``overrides``: field -> value (dotted for a section); None values are ignored.
     """
@@ -27,50 +28,102 @@ def run_scenario(name_or_path: str, out: str | None, quiet: bool, overrides: dic
     scenario = schema.override(catalog.load(name_or_path), changes)
     stamp = time.strftime("%Y%m%d-%H%M%S")
     out_dir = Path(out) if out else Path("logs") / f"{scenario.name}-{stamp}"
-    summary = run(scenario, out_dir, quiet=quiet)
+    summary = run(scenario, out_dir, quiet=quiet, force=force)
     print_table(summary["variables"], summary["assumption_violations"])
+    status = summary["status"]
+    if summary.get("fell"):
+        print("FELL")
     print(f"passed: {summary['passed']}  (real-time factor "
           f"{summary['timing']['real_time_factor']:.2f})")
     print(f"logs: {out_dir}")
     runs = [sweep_dir(out_dir, t) for t in scenario.sweep_tau] or [out_dir]
     for run_dir in runs:
-        print(f"recording: {run_dir / 'recording.rrd'}  (open: boundwalk view {run_dir})")
-    return 0 if summary["passed"] else 1
+        rrd = run_dir / "recording.rrd"
+        if rrd.exists():  # never a path that is not there (no recording, or a sweep cut short)
+            print(f"recording: {rrd}  (open: boundwalk view {run_dir})")
+    if status == "interrupted":
+        print(f"boundwalk: interrupted after {_ticks(summary)} feedback ticks; the log up to "
+              f"there is in {out_dir}", file=sys.stderr)
+        return exits.INTERRUPTED
+    if status == "crashed":
+        print(f"boundwalk: the run crashed: {_error(summary)} (log kept in {out_dir})",
+              file=sys.stderr)
+        return exits.BAD_INPUT
+    return exits.OK if summary["passed"] else exits.FAILED
+
+
+def _ticks(summary: dict) -> int:
+    return sum(r.get("ticks", 0) for r in summary["sweep"]) if "sweep" in summary else summary[
+        "ticks"]
+
+
+def _error(summary: dict) -> str:
+    return summary.get("error") or next(
+        (r.get("error", "") for r in summary.get("sweep", []) if r.get("error")), "")
 
 
 def check_log(run_dir: Path) -> int:
-    """Recompute the bounds from scenario.toml and check data.mcap; 0 pass, 1 fail, 2 bad log.
+    """Recompute the bounds from scenario.toml and check data.mcap; 0 pass, 1 a violation or a
+    fall, 2 a bad, incomplete or mismatched log.
 
     A sweep directory (sub-runs ``tau-*``) is checked run by run; it fails if any fails.
     """
     from scenarios.logcheck import check, print_table
+    from scenarios.runlog.rundir import staging_dir
 
+    run_dir = Path(run_dir)
+    if not run_dir.exists() and staging_dir(run_dir).exists():
+        print(f"boundwalk: incomplete log: {run_dir} was never finished; the killed run's log is "
+              f"{staging_dir(run_dir)} (`boundwalk recover {run_dir}`)", file=sys.stderr)
+        return exits.BAD_INPUT
+    if not run_dir.is_dir():
+        print(f"boundwalk: {run_dir}: no such run directory", file=sys.stderr)
+        return exits.BAD_INPUT
     results = check(run_dir)
-    sweep = len(results) > 1 or next(iter(results)) != Path(run_dir).name
+    sweep = len(results) > 1 or next(iter(results)) != run_dir.name
     for name, result in results.items():
         if sweep:
             print(f"== {name}")
         print_table(result.variables, result.assumption_violations)
+        if result.fell:
+            print("FELL")
         print("check: passed" if result.passed else "check: FAILED")
-    return 0 if all(r.passed for r in results.values()) else 1
+    if any(r.violated or r.fell for r in results.values()):
+        return exits.FAILED
+    for name, result in results.items():
+        if result.incomplete:
+            print(f"boundwalk: incomplete log: {name}: {result.incomplete}", file=sys.stderr)
+            return exits.BAD_INPUT
+    return exits.OK
 
 
 def add_commands(sub) -> None:
-    """Register list, run, check and view on an argparse subparsers object."""
-    p = sub.add_parser("list", help="the scenarios, one line each")
+    """Register list, run, check, recover and view on an argparse subparsers object."""
+    p = sub.add_parser("list", help="the scenarios, one line each", epilog=exits.EPILOG)
     p.set_defaults(func=lambda a: _list())
-    p = sub.add_parser("run", help="run a scenario (a name of `boundwalk list` or a TOML path)")
+    p = sub.add_parser("run", help="run a scenario (a name of `boundwalk list` or a TOML path)",
+                       epilog=exits.EPILOG)
     p.add_argument("scenario")
-    p.add_argument("--out", help="output directory (default logs/<name>-<timestamp>)")
+    p.add_argument("--out", help="output directory (default logs/<name>-<timestamp>); must not "
+                   "exist or be empty")
+    p.add_argument("--force", action="store_true",
+                   help="replace an existing --out whole (when the run ends)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--robot", choices=robots.available(), help="override the scenario's robot")
     p.add_argument("--seed", type=int, help="override the scenario's seed")
     p.set_defaults(func=lambda a: run_scenario(a.scenario, a.out, a.quiet,
-                                               {"robot": a.robot, "seed": a.seed}))
-    p = sub.add_parser("check", help="re-check a run's log against recomputed bounds")
+                                               {"robot": a.robot, "seed": a.seed}, a.force))
+    p = sub.add_parser("check", help="re-check a run's log against recomputed bounds",
+                       epilog=exits.EPILOG)
     p.add_argument("run_dir", type=Path)
     p.set_defaults(func=_check)
-    p = sub.add_parser("view", help="open a run's recording in the Rerun viewer")
+    p = sub.add_parser("recover", help="finish a killed run's log: index, summary, recording",
+                       epilog=exits.EPILOG)
+    p.add_argument("run_dir", type=Path, help="the run's --out (or its .incomplete directory)")
+    p.add_argument("--force", action="store_true", help="replace an existing run directory")
+    p.set_defaults(func=_recover)
+    p = sub.add_parser("view", help="open a run's recording in the Rerun viewer",
+                       epilog=exits.EPILOG)
     p.add_argument("run_dir", type=Path)
     p.set_defaults(func=_view)
 
@@ -89,12 +142,20 @@ def _check(args: argparse.Namespace) -> int:
         return check_log(args.run_dir)
     except IncompleteLogError as exc:
         print(f"boundwalk: incomplete log: {exc}", file=sys.stderr)
-        return 2
+        return exits.BAD_INPUT
+
+
+def _recover(args: argparse.Namespace) -> int:
+    from scenarios.recover import recover
+
+    summary, out = recover(args.run_dir, force=args.force)
+    print(f"recovered: {out}  ({summary['ticks']} feedback ticks, status {summary['status']})")
+    return exits.OK
 
 
 def _view(args: argparse.Namespace) -> int:
     rrd = args.run_dir / "recording.rrd"
     if not rrd.exists():
         print(f"boundwalk: no recording at {rrd}", file=sys.stderr)
-        return 2
+        return exits.BAD_INPUT
     return subprocess.call([str(Path(sys.executable).parent / "rerun"), str(rrd)])

@@ -1,12 +1,17 @@
 """``boundwalk check``: recompute a run's bounds from its log alone and check every tick.
 
 The bounds come from the log's ``scenario.toml`` (the resolved scenario, with the gains and the
-declared budgets written out), never from the run's own verdict.
+declared budgets written out), never from the run's own verdict; that file must be the one the
+run wrote (the hash data.mcap carries, and the log's own /certificate record, say so), else the
+log is refused (:class:`LogMismatchError`) rather than checked against bounds it never had.
+The log's ``/status`` record says how the run ended: a fall is a failure like a violation; an
+interrupted, crashed, killed or cut run is incomplete, unless its ticks already violate a bound.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -14,51 +19,136 @@ from controller.certificate import Certificate, axis_variables, check_axis, make
 from controller.errors import BoundwalkError
 from controller.models import CoMModel, Gains
 from scenarios import schema
-from scenarios.runlog.ticks import FeedbackTick, axis_arrays, read_feedback
-from scenarios.runner import source_bounds
+from scenarios.runlog.mcap import STATUS_TOPIC, McapContents, read_contents
+from scenarios.runlog.rundir import final_dir
+from scenarios.runlog.ticks import FEEDBACK_TOPIC, FeedbackTick, axis_arrays, read_feedback
+from scenarios.runner import SCENARIO_METADATA, source_bounds
 from scenarios.spec import AXES
 
-__all__ = ["CheckResult", "IncompleteLogError", "certificate_of", "check", "print_table"]
+__all__ = ["CheckResult", "IncompleteLogError", "LogMismatchError", "certificate_of", "check",
+           "print_table", "recomputed_certificate", "resolved_of"]
 
 
 class IncompleteLogError(BoundwalkError):
     """A log directory that cannot be checked (missing file, truncated data)."""
 
 
+class LogMismatchError(BoundwalkError):
+    """A scenario.toml that is not the one its data.mcap was written with."""
+
+
+CHECKED_TOPICS = [FEEDBACK_TOPIC, "/certificate", STATUS_TOPIC]
+CERT_FIELDS = ("u_peak", "k", "lam", "w_perp_peak", "extra_u_peak", "tau", "omega")
+
+
 @dataclass(frozen=True)
 class CheckResult:
     """The verdict of a log: per variable row (``c_x``, ``pc_y``, ``Z_x`` ...) its max error,
-    bound, utilisation and violations; the assumption violations; passed when none of either."""
+    bound, utilisation and violations; the assumption violations; ``fell`` (the robot fell: the
+    run ended early, a failure); ``incomplete``: ``""`` or why the log does not cover the whole
+    run (interrupted, crashed, killed, truncated). Passed when none of these."""
 
     variables: dict[str, dict[str, float]]
     assumption_violations: int
+    fell: bool = False
+    incomplete: str = ""
+
+    @property
+    def violated(self) -> bool:
+        """A bound or an assumption violated in the ticks logged."""
+        return bool(self.assumption_violations) or any(
+            v["violations"] for v in self.variables.values())
 
     @property
     def passed(self) -> bool:
-        return not self.assumption_violations and not any(
-            v["violations"] for v in self.variables.values())
+        return not self.violated and not self.fell and not self.incomplete
 
 
-def certificate_of(run_dir: Path) -> tuple[Certificate, list[FeedbackTick]]:
-    """The bounds recomputed from a log's scenario.toml (and the robot's declared budgets that
-    the log recorded), and its feedback ticks."""
-    sc = schema.load(run_dir / "scenario.toml")
-    ticks, note = read_feedback(run_dir)
-    if note or not ticks:
-        raise IncompleteLogError(f"{run_dir / 'data.mcap'}: {note or 'no /feedback messages'}")
-    if len(ticks) < sc.n_ticks:
-        raise IncompleteLogError(
-            f"{run_dir / 'data.mcap'}: {len(ticks)} of {sc.n_ticks} feedback ticks (the run "
-            "ended early: the robot fell or the run failed; see summary.json)")
-    if sc.omega is None or sc.certificate.wbc_budget is None or sc.certificate.w_perp is None:
-        raise IncompleteLogError(
-            f"{run_dir / 'scenario.toml'}: omega, certificate.wbc_budget and certificate.w_perp "
-            "must be written out (a run's resolved scenario has them)")
+def recomputed_certificate(sc) -> Certificate:
+    """The bounds of a resolved scenario (gains and declared budgets written out)."""
     model = CoMModel(sc.model, sc.omega, sc.gamma if sc.model == "pdxp" else None)
     gains = Gains(sc.gains.k, sc.gains.lam)
     sources = dataclasses.replace(source_bounds(sc, model),
                                   extra_u_peak=sc.certificate.wbc_budget)
-    return make_certificate(model, sc.tau, gains, sources, sc.certificate.w_perp), ticks
+    return make_certificate(model, sc.tau, gains, sources, sc.certificate.w_perp)
+
+
+def _same(a: float, b: float) -> bool:
+    return a == b or abs(a - b) <= 1e-9 * max(abs(a), abs(b))
+
+
+def _compare_hash(run_dir: Path, text: str, log: McapContents) -> None:
+    """Refuse a scenario.toml other than the log's own, by the hash the log carries (first:
+    an edited file may not even make a certificate, e.g. gains unstable at another tau)."""
+    header = log.metadata.get(SCENARIO_METADATA)
+    if header and header.get("sha256") != hashlib.sha256(text.encode()).hexdigest():
+        raise LogMismatchError(
+            f"{run_dir / 'scenario.toml'} does not match data.mcap (edited after the run? the "
+            f"log's own scenario is its '{SCENARIO_METADATA}' metadata)")
+
+
+def _compare(run_dir: Path, log: McapContents, cert: Certificate, extra_u_peak: float) -> None:
+    """Refuse a scenario.toml whose certificate differs from the log's /certificate record
+    (what catches an edit in a log written before the hash)."""
+    mismatch = f"{run_dir / 'scenario.toml'} does not match data.mcap"
+    records = log.messages.get("/certificate")
+    if not records:
+        raise IncompleteLogError(f"{run_dir / 'data.mcap'}: {log.note or 'no /certificate record'}")
+    logged = records[0]
+    mine = {"u_peak": cert.u_peak, "k": cert.gains.k, "lam": cert.gains.lam,
+            "w_perp_peak": cert.w_perp_peak, "extra_u_peak": extra_u_peak, "tau": cert.tau,
+            "omega": cert.model.omega}
+    for key in CERT_FIELDS:
+        if key in logged and logged[key] is not None and not _same(logged[key], mine[key]):
+            raise LogMismatchError(f"{mismatch}: {key} {mine[key]!r} != {logged[key]!r}")
+    for key, bound in logged.get("bounds", {}).items():
+        if not _same(bound, cert.bounds.get(key, float("nan"))):
+            raise LogMismatchError(f"{mismatch}: bound {key} {cert.bounds.get(key)!r} != "
+                                   f"{bound!r}")
+
+
+def certificate_of(run_dir: Path) -> tuple[Certificate, list[FeedbackTick]]:
+    """The bounds recomputed from a complete log's scenario.toml, and its feedback ticks
+    (for the tools that measure a run; :func:`check` is the verdict)."""
+    run_dir = Path(run_dir)
+    sc = resolved_of(run_dir)
+    ticks, note = read_feedback(run_dir)
+    if note or len(ticks) < sc.n_ticks:
+        raise IncompleteLogError(f"{run_dir / 'data.mcap'}: {note or 'the run ended early'}")
+    return recomputed_certificate(sc), ticks
+
+
+def resolved_of(run_dir: Path):
+    """A log's scenario.toml, refused unless it has the values a run writes out."""
+    sc = schema.load(run_dir / "scenario.toml")
+    if sc.omega is None or sc.certificate.wbc_budget is None or sc.certificate.w_perp is None:
+        raise IncompleteLogError(
+            f"{run_dir / 'scenario.toml'}: omega, certificate.wbc_budget and certificate.w_perp "
+            "must be written out (a run's resolved scenario has them)")
+    return sc
+
+
+def _incomplete(log: McapContents, ticks: list, sc, run_dir: Path) -> tuple[str, bool]:
+    """Why the log does not cover the run (or ""), and whether the robot fell."""
+    status = (log.messages.get(STATUS_TOPIC) or [None])[-1]
+    if status is None:
+        if len(ticks) == sc.n_ticks and log.data_complete:  # a log from before /status
+            return "", False
+        cut = f", {log.note}" if log.note else ""
+        return (f"no end record after {len(ticks)} of {sc.n_ticks} ticks{cut}: the run was "
+                f"killed or is still running (`boundwalk recover {final_dir(run_dir)}` "
+                "rebuilds its index, summary and recording)"), False
+    if log.note:
+        return log.note, False
+    if status["status"] != "complete":
+        detail = f": {status['error']}" if status.get("error") else ""
+        return (f"the run was {status['status']} after {len(ticks)} of {sc.n_ticks} "
+                f"ticks{detail}"), False
+    if status.get("fell"):
+        return "", True
+    if len(ticks) < sc.n_ticks:
+        return f"{len(ticks)} of {sc.n_ticks} feedback ticks, and no reason logged", False
+    return "", False
 
 
 def check_run(run_dir: Path) -> CheckResult:
@@ -66,14 +156,22 @@ def check_run(run_dir: Path) -> CheckResult:
     for name in ("scenario.toml", "data.mcap"):
         if not (run_dir / name).exists():
             raise IncompleteLogError(f"{run_dir}: missing {name}")
-    cert, ticks = certificate_of(run_dir)
+    log = read_contents(run_dir / "data.mcap", CHECKED_TOPICS)
+    _compare_hash(run_dir, (run_dir / "scenario.toml").read_text(), log)
+    sc = resolved_of(run_dir)
+    cert = recomputed_certificate(sc)
+    _compare(run_dir, log, cert, sc.certificate.wbc_budget)
+    ticks = [FeedbackTick.from_message(m) for m in log.messages.get(FEEDBACK_TOPIC, [])]
+    if not ticks:
+        raise IncompleteLogError(f"{run_dir / 'data.mcap'}: {log.note or 'no /feedback messages'}")
+    incomplete, fell = _incomplete(log, ticks, sc, run_dir)
     a, b = cert.model.discretise(cert.tau)
     variables, assumption = {}, 0
     for axis in AXES:
         chk = check_axis(cert, *axis_arrays(ticks, axis, a, b))
         assumption += chk.assumption_violations
         variables.update(axis_variables(chk, axis))
-    return CheckResult(variables, assumption)
+    return CheckResult(variables, assumption, fell, incomplete)
 
 
 def check(run_dir: str | Path) -> dict[str, CheckResult]:

@@ -1,14 +1,19 @@
 """The scenario runner: resolve a scenario, inject its disturbances, run a plant, record, certify.
 
 Every run writes ``<out>/scenario.toml`` first (what is used, defaults and optimal gains resolved),
-then streams ``data.mcap`` (and ``recording.rrd``) while it runs, and ends with ``summary.json``.
-A run that dies leaves the log of everything up to the failure.
+then streams ``data.mcap`` while it runs (its header: the same scenario, its hash, the software
+versions and the certificate), ends it with a ``/status`` message and ``summary.json``, then
+builds ``recording.rrd``. It is written in ``<out>.incomplete`` and renamed into place when it
+ends (:mod:`scenarios.runlog.rundir`); a run that raises inside its loop, or is interrupted,
+ends all the same, with the log of everything up to there and its status.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
+import platform
 import time
 from pathlib import Path
 
@@ -20,17 +25,23 @@ from controller.optimal import optimal_gains
 from controller.uncertainty import SourceBounds
 from scenarios import schema
 from scenarios.budgets import CALIBRATION_TAU, WBCBudget, budget_for
+from scenarios.interrupt import StopRequest
 from scenarios.progress import Progress
-from scenarios.runlog.mcap import McapLog
+from scenarios.runlog.mcap import STATUS_TOPIC, McapLog
 from scenarios.runlog.rerun import write_rrd
+from scenarios.runlog.rundir import RunDir
 from scenarios.runlog.summary import write_summary
 from scenarios.runlog.ticks import FEEDBACK_TOPIC, AxisTick, FeedbackTick, Injection
 from scenarios.sim.context import RunContext
 from scenarios.sim.injection import inject
 from scenarios.spec import AXES, Scenario, ScenarioError
 
-__all__ = ["prepare", "resolved_scenario", "run", "source_bounds"]
+__all__ = ["certificate_record", "prepare", "resolved_scenario", "run", "source_bounds"]
 
+SCENARIO_METADATA = "boundwalk.scenario"  # MCAP metadata: the resolved scenario, its sha256
+VERSIONS_METADATA = "boundwalk.versions"
+VERSIONED = ("boundwalk", "numpy", "scipy", "mujoco", "pin", "proxsuite", "numba", "mcap",
+             "rerun-sdk")
 LINEAR_W_PERP = 1e-13  # m; rounding of mm-scale states is ~1e-17 (and the bounds carry it)
 
 
@@ -129,8 +140,9 @@ def _linear_tick(ctx: RunContext, i: int, axis_logs: dict) -> FeedbackTick:
     return FeedbackTick(i, i * ctx.tau, axes)
 
 
-def run_linear(ctx: RunContext, out: Path, mcap: McapLog, progress: Progress) -> dict:
-    """The exact linear plant, both axes (controller.linear)."""
+def run_linear(ctx: RunContext, out: Path, mcap: McapLog, progress: Progress,
+               stop: StopRequest | None = None) -> dict:
+    """The exact linear plant, both axes (controller.linear); ``stop`` ends it at a tick."""
     wall = time.perf_counter()
     axis_logs = {}
     for axis in AXES:
@@ -138,15 +150,27 @@ def run_linear(ctx: RunContext, out: Path, mcap: McapLog, progress: Progress) ->
         log = simulate(ctx.model, ctx.cert.gains, ctx.tau, ctx.sources.delay, inj)
         axis_logs[axis] = {"x": log.x, "x_ref": log.x_ref, "u_cmd": log.u_cmd,
                            "u": log.u_eff, "u_ref": log.u_ref}
-    for i in range(ctx.n_ticks):
-        mcap.write(FEEDBACK_TOPIC, i * ctx.tau, _linear_tick(ctx, i, axis_logs).to_message(),
-                   raw=True)
-        progress.update((i + 1) * ctx.tau)
+    done, error = 0, ""
+    try:
+        for i in range(ctx.n_ticks):
+            if stop is not None and stop.requested:
+                break
+            mcap.write(FEEDBACK_TOPIC, i * ctx.tau,
+                       _linear_tick(ctx, i, axis_logs).to_message(), raw=True)
+            done = i + 1
+            progress.update((i + 1) * ctx.tau)
+    except Exception as exc:  # recorded in the summary; the log is kept up to here
+        error = f"{type(exc).__name__}: {exc}"
+    if done < ctx.n_ticks:  # the summary covers the ticks logged, no more
+        axis_logs = {a: {k: v[: done + 1] if k in ("x", "x_ref") else v[:done]
+                         for k, v in lg.items()} for a, lg in axis_logs.items()}
     elapsed = time.perf_counter() - wall
-    timing = {"real_time_factor": ctx.scenario.duration / max(elapsed, 1e-9),
+    timing = {"real_time_factor": done * ctx.tau / max(elapsed, 1e-9),
               "wbc_solve_us_median": 0.0, "mpc_solve_us_median": 0.0,
-              "tick_us_median": 1e6 * elapsed / ctx.n_ticks}
-    return write_summary(out, ctx, axis_logs, {"timing": timing})
+              "tick_us_median": 1e6 * elapsed / max(done, 1)}
+    status = "crashed" if error else "interrupted" if done < ctx.n_ticks else "complete"
+    return write_summary(out, ctx, axis_logs, {"timing": timing, "status": status,
+                                               "ticks": done, "error": error})
 
 
 def sweep_dir(out: Path, tau: float) -> Path:
@@ -154,20 +178,29 @@ def sweep_dir(out: Path, tau: float) -> Path:
     return Path(out) / f"tau-{round(tau * 1000):03d}ms"
 
 
-def run_sweep(scenario: Scenario, out: Path, quiet: bool = False) -> dict:
-    """One run per period of ``sweep_tau`` into ``out/tau-<ms>ms``; a combined summary."""
-    out.mkdir(parents=True, exist_ok=True)
+def _sweep_into(scenario: Scenario, ctxs: list[RunContext], out: Path, quiet: bool,
+                stop: StopRequest) -> dict:
+    """The sweep's runs into ``out/tau-<ms>ms`` (already prepared); a combined summary. An
+    interruption ends the sweep with the run it stopped."""
     (out / "scenario.toml").write_text(schema.dumps(scenario))
     rows = []
-    for tau in scenario.sweep_tau:
-        summary = run(scenario.replace(tau=tau, sweep_tau=()), sweep_dir(out, tau), quiet)
-        rows.append({"tau": tau, "passed": summary["passed"], "fell": summary["fell"],
+    for ctx in ctxs:
+        sub = sweep_dir(out, ctx.tau)
+        sub.mkdir()
+        summary = _run_into(ctx, sub, quiet, stop)
+        rows.append({"tau": ctx.tau, "passed": summary["passed"], "fell": summary["fell"],
+                     "status": summary["status"],
                      "assumption_violations": summary["assumption_violations"],
                      "variables": summary["variables"], "gains": summary["gains"],
                      "u_peak": summary["u_peak"], "timing": summary["timing"]})
-    combined = {"passed": all(r["passed"] for r in rows), "sweep": rows,
-                "variables": {},
+        if summary["status"] != "complete":
+            break
+    statuses = [r["status"] for r in rows]
+    status = next((s for s in statuses if s != "complete"), "complete")
+    combined = {"passed": status == "complete" and all(r["passed"] for r in rows),
+                "status": status, "sweep": rows, "variables": {},
                 "assumption_violations": sum(r["assumption_violations"] for r in rows),
+                "fell": any(r["fell"] for r in rows),
                 "timing": {"real_time_factor": min(r["timing"]["real_time_factor"] for r in rows)}}
     for r in rows:
         for key, v in r["variables"].items():
@@ -176,34 +209,79 @@ def run_sweep(scenario: Scenario, out: Path, quiet: bool = False) -> dict:
     return combined
 
 
-def run(scenario: Scenario, out: str | Path, quiet: bool = False,
-        budget: WBCBudget | None = None) -> dict:
-    """Run a scenario into directory ``out``; return its summary (summary.json's content).
+def software_versions() -> dict[str, str]:
+    """The versions a log was written with (package metadata: nothing is imported)."""
+    from importlib import metadata
 
-    ``budget``: the WBC budget to use instead of the robot's measured one.
-    """
-    out = Path(out)
-    if scenario.sweep_tau:
-        return run_sweep(scenario, out, quiet)
-    out.mkdir(parents=True, exist_ok=True)
-    ctx = prepare(scenario, budget=budget)
-    (out / "scenario.toml").write_text(schema.dumps(resolved_scenario(ctx)))
+    out = {"python": platform.python_version()}
+    for dist in VERSIONED:
+        try:
+            out[dist] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            out[dist] = "absent"
+    return out
+
+
+def _write_header(mcap: McapLog, ctx: RunContext, toml_text: str) -> None:
+    """What makes data.mcap self-contained: the resolved scenario and its hash, the versions,
+    the certificate (``logcheck`` compares each with what scenario.toml gives)."""
+    mcap.metadata(SCENARIO_METADATA, {
+        "toml": toml_text, "sha256": hashlib.sha256(toml_text.encode()).hexdigest()})
+    mcap.metadata(VERSIONS_METADATA, software_versions())
+    mcap.write("/certificate", 0.0, certificate_record(ctx))
+
+
+def certificate_record(ctx: RunContext) -> dict:
+    """The /certificate message of a run: every number its bounds were made of."""
+    return {"u_peak": ctx.cert.u_peak, "bounds": ctx.cert.bounds, "k": ctx.cert.gains.k,
+            "lam": ctx.cert.gains.lam, "w_perp_peak": ctx.cert.w_perp_peak,
+            "extra_u_peak": ctx.sources.extra_u_peak, "tau": ctx.tau,
+            "model": ctx.model.model, "omega": ctx.model.omega, "gamma": ctx.model.gamma}
+
+
+def _run_into(ctx: RunContext, out: Path, quiet: bool, stop: StopRequest) -> dict:
+    """One prepared run into the existing directory ``out``; its summary."""
+    toml_text = schema.dumps(resolved_scenario(ctx))
+    (out / "scenario.toml").write_text(toml_text)
     mcap = McapLog(out / "data.mcap")
-    mcap.write("/certificate", 0.0, {
-        "u_peak": ctx.cert.u_peak, "bounds": ctx.cert.bounds, "k": ctx.cert.gains.k,
-        "lam": ctx.cert.gains.lam, "w_perp_peak": ctx.cert.w_perp_peak,
-        "extra_u_peak": ctx.sources.extra_u_peak})
-    progress = Progress(scenario.duration, quiet)
+    _write_header(mcap, ctx, toml_text)
+    progress = Progress(ctx.scenario.duration, quiet)
     try:
-        if scenario.plant == "linear":
-            summary = run_linear(ctx, out, mcap, progress)
+        if ctx.scenario.plant == "linear":
+            summary = run_linear(ctx, out, mcap, progress, stop)
         else:
             from scenarios.sim.plant import run_mujoco  # MuJoCo loads only for MuJoCo runs
 
-            summary = run_mujoco(ctx, out, mcap, progress)
+            summary = run_mujoco(ctx, out, mcap, progress, stop)
+        mcap.write(STATUS_TOPIC, summary["ticks"] * ctx.tau, {
+            "status": summary["status"], "ticks": summary["ticks"], "n_ticks": ctx.n_ticks,
+            "fell": summary["fell"], "error": summary.get("error", ""),
+            "signal": stop.signal})
     finally:
         progress.close()
         mcap.close()
-    if scenario.record.rerun:
+    if ctx.scenario.record.rerun:
         write_rrd(out)
+    return summary
+
+
+def run(scenario: Scenario, out: str | Path, quiet: bool = False,
+        budget: WBCBudget | None = None, force: bool = False) -> dict:
+    """Run a scenario into directory ``out``; return its summary (summary.json's content).
+
+    ``budget``: the WBC budget to use instead of the robot's measured one. ``out`` must not
+    hold anything yet unless ``force`` (then it is replaced whole when the run ends); the run is
+    written beside it (:class:`RunDir`) and moved into place when it ends. SIGINT and SIGTERM
+    end it at the next feedback tick with ``"status": "interrupted"``.
+    """
+    out = Path(out)
+    # everything that can be refused is, before a directory exists
+    subs = [scenario.replace(tau=t, sweep_tau=()) for t in scenario.sweep_tau] or [scenario]
+    ctxs = [prepare(sc, budget=budget) for sc in subs]
+    with RunDir(out, force) as rd, StopRequest() as stop:
+        if scenario.sweep_tau:
+            summary = _sweep_into(scenario, ctxs, rd.path, quiet, stop)
+        else:
+            summary = _run_into(ctxs[0], rd.path, quiet, stop)
+        rd.commit()
     return summary

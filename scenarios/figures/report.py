@@ -27,6 +27,7 @@ import json
 import sys
 from pathlib import Path
 
+from scenarios import exits
 from scenarios.figures.report_data import (
     ReportError,
     cumulated_time,
@@ -117,7 +118,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
 def add_commands(sub) -> None:
     """Register ``boundwalk report`` on an argparse subparsers object."""
     p = sub.add_parser("report", help="plots of one recorded run: errors vs bounds (Fig. 5.10), "
-                                      "top view")
+                                      "top view", epilog=exits.EPILOG)
     p.add_argument("run_dir", type=Path, help="a run directory (logs/<run>)")
     p.add_argument("--out", type=Path, help="output directory (default <run_dir>/report)")
     p.set_defaults(func=_cmd_report)

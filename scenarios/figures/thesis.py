@@ -35,6 +35,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from controller.errors import BoundwalkError
+from scenarios import exits
 from scenarios.figures import compute
 from scenarios.figures.compute import DEFAULT_OMEGA, GAMMA, GRID, TAU_MAPS, Context, FigureData
 from scenarios.runlog.mcap import jsonable
@@ -125,7 +126,8 @@ def _cmd_figures(args: argparse.Namespace) -> int:
 
 def add_commands(sub) -> None:
     """Register ``boundwalk figures`` on an argparse subparsers object."""
-    p = sub.add_parser("figures", help="regenerate the thesis's figures (PNG + JSON data)")
+    p = sub.add_parser("figures", help="regenerate the thesis's figures (PNG + JSON data)",
+                       epilog=exits.EPILOG)
     p.add_argument("--out", required=True, type=Path, help="output directory")
     p.add_argument("--omega", type=float, default=DEFAULT_OMEGA,
                    help=f"natural frequency [1/s] (default {DEFAULT_OMEGA}, TALOS)")

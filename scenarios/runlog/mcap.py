@@ -7,14 +7,18 @@ truncation instead of failing). Body poses use Foxglove's ``foxglove.FrameTransf
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
+import os
 from collections import defaultdict
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from mcap.reader import NonSeekingReader
+from mcap.records import Channel, DataEnd, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
 FRAME_TRANSFORM_SCHEMA = {
@@ -112,6 +116,10 @@ class McapLog:
         ).encode()
         self._writer.add_message(self._channel("/tf"), log_time=ns, data=data, publish_time=ns)
 
+    def metadata(self, name: str, data: dict[str, str]) -> None:
+        """A metadata record ``name`` (string -> string), e.g. the scenario the run used."""
+        self._writer.add_metadata(name, data)
+
     def close(self) -> None:
         if not self._closed:
             self._writer.finish()
@@ -119,19 +127,96 @@ class McapLog:
             self._closed = True
 
 
-def read_mcap(path: Path, topics: list[str] | None = None) -> tuple[dict[str, list[dict]], str]:
-    """Every message per topic, in log order, and ``""`` or a note saying where the file ended.
+@dataclass
+class McapContents:
+    """What a sequential read of an MCAP file found.
 
-    Reads sequentially, so a file cut short (a run that died) yields every complete chunk.
+    ``messages``: topic -> decoded JSON messages in log order; ``metadata``: name -> record;
+    ``note``: ``""``, or where the data ended (a run that died); ``data_complete``: the data
+    section's end was reached (every message is there, whatever follows is index only).
     """
-    out: dict[str, list[dict]] = defaultdict(list)
-    note = ""
+
+    messages: dict[str, list[dict]] = field(default_factory=dict)
+    metadata: dict[str, dict[str, str]] = field(default_factory=dict)
+    note: str = ""
+    data_complete: bool = False
+
+
+def read_contents(path: Path, topics: list[str] | None = None) -> McapContents:
+    """Every message (of ``topics``, or all) and every metadata record of an MCAP file.
+
+    Reads record by record, so a file cut short yields everything before the cut; a cut after
+    the data section (inside the summary or footer: only the index is lost) is no loss at all.
+    """
+    out = McapContents(messages=defaultdict(list))
+    channels: dict[int, str] = {}
+    wanted = None if topics is None else set(topics)
+    count = 0
     with open(path, "rb") as f:
-        reader = NonSeekingReader(f, validate_crcs=True)
         try:
-            messages = reader.iter_messages(topics=topics, log_time_order=False)
-            for _schema, channel, message in messages:
-                out[channel.topic].append(json.loads(message.data))
-        except Exception as exc:
-            note = f"truncated after {sum(map(len, out.values()))} messages ({type(exc).__name__})"
-    return dict(out), note
+            for record in StreamReader(f, validate_crcs=True).records:
+                if isinstance(record, Message):
+                    topic = channels.get(record.channel_id)
+                    if wanted is None or topic in wanted:
+                        out.messages[topic].append(json.loads(record.data))
+                        count += 1
+                elif isinstance(record, Channel):
+                    channels[record.id] = record.topic
+                elif isinstance(record, Metadata):
+                    out.metadata[record.name] = dict(record.metadata)
+                elif isinstance(record, DataEnd):
+                    out.data_complete = True
+        except Exception as exc:  # any damage ends the read; what came before it stands
+            if not out.data_complete:
+                out.note = f"truncated after {count} messages ({type(exc).__name__})"
+    out.messages = dict(out.messages)
+    return out
+
+
+def read_mcap(path: Path, topics: list[str] | None = None) -> tuple[dict[str, list[dict]], str]:
+    """Every message per topic, in log order, and ``""`` or a note saying where the file ended
+    (:func:`read_contents`)."""
+    got = read_contents(path, topics)
+    return got.messages, got.note
+
+
+STATUS_TOPIC = "/status"  # the run's last message: how it ended (complete, interrupted, ...)
+
+
+def reindex(path: Path, status: dict[str, Any] | None = None) -> int:
+    """Rewrite ``path`` with a complete summary and index from what a sequential read finds
+    (a killed run's file has neither), ``status`` appended on :data:`STATUS_TOPIC`; return the
+    messages kept. Written beside and renamed, so a failure leaves the original."""
+    tmp = path.with_name(path.name + ".reindex")
+    kept = 0
+    with open(path, "rb") as src, open(tmp, "wb") as dst:
+        writer = Writer(dst, chunk_size=256 * 1024, compression=CompressionType.ZSTD)
+        writer.start(profile="", library="boundwalk")
+        schemas: dict[int, int] = {}
+        channels: dict[int, int] = {}
+        # any damage ends the read (the cut of a killed run): what came before it is kept
+        with contextlib.suppress(Exception):
+            for rec in StreamReader(src, validate_crcs=True).records:
+                if isinstance(rec, Schema):
+                    schemas[rec.id] = writer.register_schema(rec.name, rec.encoding, rec.data)
+                elif isinstance(rec, Channel):
+                    channels[rec.id] = writer.register_channel(
+                        rec.topic, rec.message_encoding, schemas.get(rec.schema_id, 0),
+                        dict(rec.metadata))
+                elif isinstance(rec, Message) and rec.channel_id in channels:
+                    writer.add_message(channels[rec.channel_id], rec.log_time, rec.data,
+                                       rec.publish_time, rec.sequence)
+                    kept += 1
+                elif isinstance(rec, Metadata):
+                    writer.add_metadata(rec.name, dict(rec.metadata))
+                elif isinstance(rec, DataEnd):
+                    break
+        if status is not None:
+            sid = writer.register_schema("boundwalk.status", "jsonschema",
+                                         json.dumps(_generic_schema("boundwalk.status")).encode())
+            ch = writer.register_channel(STATUS_TOPIC, "json", sid)
+            ns = round(float(status.get("t", 0.0)) * 1e9)
+            writer.add_message(ch, ns, json.dumps(jsonable(status)).encode(), ns)
+        writer.finish()
+    os.replace(tmp, path)
+    return kept

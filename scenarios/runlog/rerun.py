@@ -20,6 +20,7 @@ from controller.certificate import Certificate
 from controller.models import dcm, input_key
 from scenarios import schema
 from scenarios.runlog.mcap import read_mcap
+from scenarios.runlog.rundir import final_dir
 from scenarios.runlog.ticks import FEEDBACK_TOPIC, FeedbackTick
 from scenarios.spec import AXES, Scenario
 
@@ -145,7 +146,8 @@ def write_rrd(run_dir: Path) -> Path:
     scenario = schema.load(run_dir / "scenario.toml")
     msgs, _note = read_mcap(run_dir / "data.mcap")
     out = run_dir / "recording.rrd"
-    rec = rr.RecordingStream("boundwalk", recording_id=run_dir.name)
+    # named after the run, not the staging directory it is built in
+    rec = rr.RecordingStream("boundwalk", recording_id=final_dir(run_dir).name)
     rec.save(str(out))
     cert = msgs["/certificate"][0]
     ticks = [FeedbackTick.from_message(m) for m in msgs.get(FEEDBACK_TOPIC, [])]

@@ -1,4 +1,10 @@
-"""summary.json: the verdict of a run and its figures, written when the run ends."""
+"""summary.json: the verdict of a run and its figures, written when the run ends.
+
+``status``: ``complete`` (the run reached its duration, or the robot fell: ``fell``),
+``interrupted`` (SIGINT/SIGTERM, at a tick boundary), ``crashed`` (an exception in the loop:
+``error``) or ``killed`` (rewritten by ``boundwalk recover`` from a killed run's MCAP); ``ticks``:
+the feedback ticks logged.
+"""
 
 from __future__ import annotations
 
@@ -22,8 +28,11 @@ def write_summary(out: Path, ctx, axis_logs: dict, extra: dict[str, Any]) -> dic
         variables.update(axis_variables(chk, axis))
     bound_violations = sum(v["violations"] for v in variables.values())
     summary = {
+        # an interrupted or crashed run certifies nothing beyond its ticks: never "passed"
         "passed": bound_violations == 0 and assumption == 0 and not extra.get("fell", False)
-        and not extra.get("error"),
+        and not extra.get("error") and extra.get("status", "complete") == "complete",
+        "status": "complete",
+        "ticks": 0,
         "variables": variables,
         "assumption_violations": assumption,
         "bound_violations": bound_violations,

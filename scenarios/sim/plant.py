@@ -46,8 +46,6 @@ def axis_states(model_name: str, omega: float, c, cdot, pc) -> np.ndarray:
     return np.column_stack([xi, pc])
 
 
-
-
 @dataclass
 class AxisLog:
     """Per feedback tick of one axis (lists, converted at the end)."""
@@ -110,6 +108,7 @@ class MujocoRun:
         self.pose_bodies = self.mesh_bodies()
         self.pose_names = [self.robot.mj_model.body(b).name for b in self.pose_bodies]
         self.logs = [AxisLog() for _ in AXES]
+        self.stop = None  # a StopRequest, polled at each feedback tick
 
     def _gait(self, state):
         walk = self.ctx.scenario.walk
@@ -156,6 +155,7 @@ class _Stats:
         self.steps = 0  # filled columns
         self.mpc_us: list[float] = []  # one per MPC re-plan
         self.fell = False
+        self.interrupted = False
         self.wall = time.perf_counter()
         self.sim_time = 0.0
 
@@ -220,9 +220,15 @@ def _shares(stats: _Stats, wall: float) -> dict[str, float]:
     return out
 
 
-def run_mujoco(ctx, out: Path, mcap: McapLog, progress: Progress) -> dict:
-    """Run ``ctx`` on MuJoCo; stream /feedback, /wbc, /tf, /supports; return the summary."""
+def run_mujoco(ctx, out: Path, mcap: McapLog, progress: Progress, stop=None) -> dict:
+    """Run ``ctx`` on MuJoCo; stream /feedback, /wbc, /tf, /supports; return the summary.
+
+    ``stop`` (a :class:`scenarios.interrupt.StopRequest`) ends the loop at the next feedback
+    tick once requested: ``"status": "interrupted"``. An exception inside the loop ends it too,
+    ``"status": "crashed"`` with the error; either way the ticks closed so far are logged.
+    """
     sim = MujocoRun(ctx, mcap, progress)
+    sim.stop = stop
     stats = _Stats(ctx.n_ticks * sim.tau_ticks)
     error = ""
     try:
@@ -230,7 +236,9 @@ def run_mujoco(ctx, out: Path, mcap: McapLog, progress: Progress) -> dict:
     except Exception as exc:  # recorded in the summary; the log is kept up to here
         error = f"{type(exc).__name__}: {exc}"
     axis_logs = {a: lg.arrays() for a, lg in zip(AXES, sim.logs, strict=True)}
-    return write_summary(out, ctx, axis_logs, stats.summary(sim, error))
+    status = "crashed" if error else "interrupted" if stats.interrupted else "complete"
+    extra = {**stats.summary(sim, error), "status": status, "ticks": len(sim.logs[0].u)}
+    return write_summary(out, ctx, axis_logs, extra)
 
 
 def _loop(sim: MujocoRun, stats: _Stats) -> None:
@@ -269,6 +277,9 @@ def _steps(sim: MujocoRun, stats: _Stats, wbc_log: WbcLog, n_steps: int, stop_at
             i = k // sim.tau_ticks
             _close_tick(sim, i)
             if i == ctx.n_ticks:
+                break
+            if sim.stop is not None and sim.stop.requested:  # a tick boundary: all logged
+                stats.interrupted = True
                 break
             p_cmd, n_now = _command(sim, i, t, _sensed(sim, k))
             del sim.sensed[k]

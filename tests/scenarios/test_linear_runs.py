@@ -52,12 +52,15 @@ def test_logs_read_back(lip_run):
 def test_check_passes_fails_and_refuses(lip_run, tmp_path, capsys):
     out, _ = lip_run
     assert cli(["check", str(out)]) == 0
-    # a smaller declared actuation bound than the one injected: the check must fail
+    # a smaller declared actuation bound than the one injected: not the log's scenario, refused
+    # as a mismatch (never checked against bounds the run did not have)
     tampered = tmp_path / "tampered"
     shutil.copytree(out, tampered)
     text = (tampered / "scenario.toml").read_text().replace("peak = 0.01", "peak = 0.008")
     (tampered / "scenario.toml").write_text(text)
-    assert cli(["check", str(tampered)]) == 1
+    capsys.readouterr()
+    assert cli(["check", str(tampered)]) == 2
+    assert "scenario.toml does not match data.mcap" in capsys.readouterr().err
     # a log cut short (a run that died): unreadable tail is reported, exit 2
     cut = tmp_path / "cut"
     shutil.copytree(out, cut)

@@ -114,10 +114,59 @@ def test_a_run_that_dies_keeps_a_readable_log(tmp_path, monkeypatch):
     out = tmp_path / "dies"
     summary = run(short("stand", 2.0), out, quiet=True)
     assert not summary["passed"] and "injected failure" in summary["error"]
+    assert summary["status"] == "crashed"
     msgs, note = read_mcap(out / "data.mcap")
     assert note == "" and len(msgs["/feedback"]) >= 60
+    assert len(msgs["/feedback"]) == summary["ticks"] == msgs["/status"][0]["ticks"]
     assert json.loads((out / "summary.json").read_text())["error"]
     assert cli(["check", str(out)]) == 2  # readable, but incomplete: check says so
+
+
+def test_sigint_stops_the_mujoco_loop_at_a_tick_boundary(tmp_path, monkeypatch, capsys):
+    import os
+    import signal
+
+    import wbc
+
+    calls = {"n": 0}
+    step = wbc.WholeBodyController.step
+
+    def interrupting(self, cmd, *a, **kw):
+        calls["n"] += 1
+        if calls["n"] == 500 + 333:  # 0.5 s settle, then inside the 34th period
+            os.kill(os.getpid(), signal.SIGINT)
+        return step(self, cmd, *a, **kw)
+
+    monkeypatch.setattr(wbc.WholeBodyController, "step", interrupting)
+    out = tmp_path / "int"
+    path = tmp_path / "stand.toml"
+    path.write_text(schema.dumps(short("stand", 2.0)))
+    assert cli(["run", str(path), "--out", str(out), "--quiet"]) == 130
+    assert "interrupted after 34 feedback ticks" in capsys.readouterr().err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted" and summary["ticks"] == 34
+    msgs, note = read_mcap(out / "data.mcap")
+    assert note == "" and [m["tick"] for m in msgs["/feedback"]] == list(range(34))
+    assert msgs["/status"][0]["signal"] == "SIGINT"
+    assert msgs["/wbc"][-1]["t"][-1] == pytest.approx(0.34)  # the WBC log ends at the tick too
+    assert (out / "recording.rrd").stat().st_size > 0
+    assert cli(["check", str(out)]) == 2
+
+
+def test_a_fallen_robots_log_fails_its_check_with_fell(tmp_path, monkeypatch, capsys):
+    from scenarios.sim import plant
+
+    fell = plant.MujocoRun.fell
+    monkeypatch.setattr(plant.MujocoRun, "fell", lambda self: self.robot.mj_data.time > 0.8
+                        or fell(self))
+    out = tmp_path / "fell"
+    summary = run(short("stand", 2.0), out, quiet=True)
+    assert summary["fell"] and summary["status"] == "complete" and not summary["passed"]
+    assert 0 < summary["ticks"] < 200
+    capsys.readouterr()
+    assert cli(["check", str(out)]) == 1  # a failure of the controller, not a bad log
+    printed = capsys.readouterr().out
+    assert "FELL" in printed and "check: FAILED" in printed
 
 
 def test_g1_stands_through_the_same_harness(tmp_path):
