@@ -19,6 +19,7 @@ from controller.models import MODELS, CoMModel, Gains, ModelError, closed_loop, 
 from controller.mrpi import tube_bounds, vertices
 from controller.uncertainty import SourceBounds, u_peak
 from scenarios import exits
+from scenarios.inputs import check_period, flag
 
 
 def _add_system_args(p: argparse.ArgumentParser) -> None:
@@ -39,8 +40,20 @@ def _add_source_args(p: argparse.ArgumentParser, allow_u_peak: bool) -> None:
     p.add_argument("--json", action="store_true", help="machine-readable output")
 
 
+SOURCES = ("a_peak", "n_peak", "ndot_peak", "c_est_peak", "cdot_est_peak", "xi_est_peak",
+           "pc_est_peak", "delay")
+
+
 def _model(args: argparse.Namespace) -> CoMModel:
+    check_period(args.tau)
+    if args.gamma is not None and args.model != "pdxp":
+        raise ModelError(f"--gamma: model {args.model} has no CoP lag (eq. 3.4 is pdxp's); "
+                         "drop it or use --model pdxp")
     return CoMModel(args.model, args.omega, args.gamma)
+
+
+def _given_sources(args: argparse.Namespace) -> list[str]:
+    return [flag(k) for k in SOURCES if getattr(args, k)]
 
 
 def _sources(args: argparse.Namespace, model: CoMModel) -> SourceBounds:
@@ -86,6 +99,9 @@ def cmd_bounds(args: argparse.Namespace) -> int:
     model = _model(args)
     if args.k is None:
         raise ModelError("k: required (--k), the proportional gain of eq. 3.34")
+    if args.u_peak is not None and _given_sources(args):
+        raise ModelError(f"--u-peak: replaces the source bounds, so {_given_sources(args)[0]} "
+                         "would be ignored; give --u-peak or the sources, not both")
     gains = Gains(args.k, args.lam)
     a, b = model.discretise(args.tau)
     violated = jury_violations(closed_loop(a, b, gains.row(model.model)))
@@ -102,6 +118,9 @@ def cmd_gains(args: argparse.Namespace) -> int:
     from controller.optimal import optimal_gains  # scipy.optimize: only for this command
 
     model = _model(args)
+    if not _given_sources(args):
+        raise ModelError("gains: no disturbance source given (every bound is 0, so any stable "
+                         f"gain is optimal); give at least one of {', '.join(map(flag, SOURCES))}")
     sources = _sources(args, model)
     best = optimal_gains(model, args.tau, sources)
     rep = _bounds_report(model, args.tau, best.gains, best.u_peak)

@@ -15,12 +15,13 @@ import hashlib
 import json
 import platform
 import time
+import tomllib
 from pathlib import Path
 
 import robots
 from controller.certificate import make_certificate, w_perp_bound
 from controller.linear import Injected, simulate
-from controller.models import CoMModel, Gains
+from controller.models import CoMModel, Gains, closed_loop, jury_violations
 from controller.optimal import optimal_gains
 from controller.uncertainty import SourceBounds
 from scenarios import schema
@@ -77,7 +78,14 @@ def resolve_gains(scenario: Scenario, model: CoMModel, sources: SourceBounds,
     """The scenario's fixed gains, or those minimising the cCoP bound (with the declared
     residual orthogonal to B, w_peak [m], when it is known before the gains)."""
     if scenario.gains.mode == "fixed":
-        return Gains(scenario.gains.k, scenario.gains.lam)
+        gains = Gains(scenario.gains.k, scenario.gains.lam)
+        a, b = model.discretise(scenario.tau)
+        violated = jury_violations(closed_loop(a, b, gains.row(model.model)))
+        if violated:  # named as the file names them, not by the closed-loop matrix
+            raise ScenarioError(
+                f"gains.k, gains.lam: {gains.k!r}, {gains.lam!r} do not stabilise model "
+                f"{model.model} at tau = {scenario.tau!r} s ({violated[0]})")
+        return gains
     return optimal_gains(model, scenario.tau, sources, w_peak=w_peak).gains
 
 
@@ -127,6 +135,18 @@ def resolved_scenario(ctx: RunContext) -> Scenario:
         certificate=dataclasses.replace(sc.certificate,
                                         wbc_budget=float(ctx.sources.extra_u_peak),
                                         w_perp=float(ctx.cert.w_perp_peak)))
+
+
+def check_resolved(ctx: RunContext) -> None:
+    """Range-check what was resolved at run time (optimal gains, the robot's omega and gamma,
+    the budgets) as a scenario file's own fields, before the run: a run must not write a
+    scenario.toml that its own check then refuses."""
+    try:
+        schema.resolve(tomllib.loads(schema.dumps(resolved_scenario(ctx))))
+    except ScenarioError as exc:
+        raise ScenarioError(f"{exc} (resolved for this scenario: model {ctx.model.model}, "
+                            f"omega {ctx.model.omega!r}, gamma {ctx.model.gamma!r}, "
+                            f"tau {ctx.tau!r} s)") from None
 
 
 def _linear_tick(ctx: RunContext, i: int, axis_logs: dict) -> FeedbackTick:
@@ -278,6 +298,8 @@ def run(scenario: Scenario, out: str | Path, quiet: bool = False,
     # everything that can be refused is, before a directory exists
     subs = [scenario.replace(tau=t, sweep_tau=()) for t in scenario.sweep_tau] or [scenario]
     ctxs = [prepare(sc, budget=budget) for sc in subs]
+    for ctx in ctxs:
+        check_resolved(ctx)
     with RunDir(out, force) as rd, StopRequest() as stop:
         if scenario.sweep_tau:
             summary = _sweep_into(scenario, ctxs, rd.path, quiet, stop)

@@ -207,6 +207,9 @@ def _check_consistency(sc: spec.Scenario) -> None:
         raise ScenarioError(
             f"model_error.peak: {sc.model_error.peak!r} with model pdxp on MuJoCo is not "
             "supported (the injected force steps each tick, so n^' is unbounded); valid: 0")
+    if sc.plant == "linear" and sc.walk.enabled:  # the exact LIP has no feet to step with
+        raise ScenarioError('walk.enabled: true needs plant = "mujoco"; the linear plant '
+                            "only stands (valid: false)")
     if sc.gains.mode == "fixed" and sc.gains.k <= 0.0:
         raise ScenarioError(f"gains.k: {sc.gains.k!r} must be > 0 with fixed gains")
 
@@ -256,6 +259,11 @@ def load(path: str | Path) -> spec.Scenario:
         raise ScenarioError(f"scenario: no such file {path}") from None
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"scenario: {path} is not valid TOML ({exc})") from None
+    except UnicodeDecodeError:
+        raise ScenarioError(f"scenario: {path} is not a text (TOML) file") from None
+    if "name" not in raw:  # else an empty or unrelated TOML file runs a default stand
+        raise ScenarioError(f"name: required in a scenario file; {path} has none (every other "
+                            "field has a default, see scenarios/catalog/)")
     return resolve(raw)
 
 
