@@ -19,7 +19,7 @@ from controller.models import MODELS, CoMModel, Gains, ModelError, closed_loop, 
 from controller.mrpi import tube_bounds, vertices
 from controller.uncertainty import SourceBounds, u_peak
 from scenarios import exits
-from scenarios.inputs import check_period, flag
+from scenarios.inputs import check_omega, check_period, flag
 
 
 def _add_system_args(p: argparse.ArgumentParser) -> None:
@@ -46,6 +46,7 @@ SOURCES = ("a_peak", "n_peak", "ndot_peak", "c_est_peak", "cdot_est_peak", "xi_e
 
 def _model(args: argparse.Namespace) -> CoMModel:
     check_period(args.tau)
+    check_omega(args.omega)
     if args.gamma is not None and args.model != "pdxp":
         raise ModelError(f"--gamma: model {args.model} has no CoP lag (eq. 3.4 is pdxp's); "
                          "drop it or use --model pdxp")
@@ -169,6 +170,11 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     except (BoundwalkError, OSError) as exc:
         print(f"boundwalk: {_one_line(exc)}", file=sys.stderr)
+        return exits.BAD_INPUT
+    except (ArithmeticError, np.linalg.LinAlgError) as exc:  # inputs checked, yet a value
+        # the checks let through overflowed: say so in one line, as a bad input (not exit 1)
+        print(f"boundwalk: numeric failure ({type(exc).__name__}: {_one_line(exc)}); the "
+              "inputs are out of the range this computation handles", file=sys.stderr)
         return exits.BAD_INPUT
     except KeyboardInterrupt:  # outside a run's loop (which stops at a tick by itself)
         print("boundwalk: interrupted", file=sys.stderr)

@@ -125,7 +125,7 @@ def _schema() -> dict[str, Any]:
         "walk": {
             "enabled": Field(bool, False, doc="walk (MPC) or stand"),
             "speed": Field(float, 0.2, -0.5, 0.5, doc="commanded forward speed [m/s]"),
-            "steps": Field(int, 10, 0, 200, doc="footsteps to take"),
+            "steps": Field(int, 10, 1, 200, doc="footsteps to take (standing: enabled = false)"),
             "stop_at": Field(float, None, -1.0, 600.0, none_when="negative",
                              doc="emergency stop time [s]; absent or < 0: none"),
             "t_mpc": Field(float, 0.1, 0.001, 1.0, doc="MPC period [s]; tau divides it"),

@@ -38,7 +38,7 @@ from controller.errors import BoundwalkError
 from scenarios import exits
 from scenarios.figures import compute
 from scenarios.figures.compute import DEFAULT_OMEGA, GAMMA, GRID, TAU_MAPS, Context, FigureData
-from scenarios.inputs import check_count, check_period
+from scenarios.inputs import check_count, check_omega, check_period
 from scenarios.runlog.mcap import jsonable
 
 
@@ -118,6 +118,7 @@ def _cmd_figures(args: argparse.Namespace) -> int:
 
         omega = robots.load(args.robot).omega
     check_period(args.tau)
+    check_omega(omega)
     check_count(args.grid, "grid", 2, 2000)  # 2: a map needs both ends of each axis
     only = [s.strip() for s in args.only.split(",")] if args.only else None
     start = time.perf_counter()

@@ -147,7 +147,9 @@ class WalkingGait:
             mujoco.mj_kinematics(robot.mj_model, robot.mj_data)
             self.lift_off[side] = robot.mj_data.site_xpos[robot.mj_sole_sites[side]].copy()
             self.lifts += 1
-            if self.lifts > self.max_steps:
+            # the MPC's stop lets the step in progress finish: asked at the N-th lift-off, it
+            # ends the walk after N steps (asked at the N+1-th, it took one more)
+            if self.lifts >= self.max_steps:
                 self.mpc.stop(t)
         target = np.array([*state.swing_target, 0.0]) - self.offset[side]
         duration = self.config.t_single

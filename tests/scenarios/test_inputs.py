@@ -113,3 +113,31 @@ def test_every_command_states_its_exit_codes():
         assert "exit codes: 0 pass; 1 a bound or assumption violated, or the robot fell " \
                "(FELL); 2 bad input" in text, name
         assert "130 interrupted" in text, name
+
+
+@pytest.mark.parametrize("omega", ["1e300", "0.01", "nan"])
+def test_a_natural_frequency_outside_its_range_is_refused(capsys, tmp_path, omega):
+    message = f"--omega: {float(omega)!r} 1/s outside the valid range [0.1, 100] 1/s"
+    refused(capsys, [*GAINS[:3], "--omega", omega, "--tau", "0.01", "--a-peak", "0.01"],
+            message)
+    refused(capsys, ["figures", "--out", str(tmp_path / "f"), "--omega", omega], message)
+
+
+def test_a_numeric_failure_is_one_line_and_exit_2(capsys, monkeypatch):
+    import numpy as np
+
+    import controller.optimal
+
+    def singular(*a, **kw):
+        raise np.linalg.LinAlgError("Singular matrix")
+
+    monkeypatch.setattr(controller.optimal, "optimal_gains", singular)
+    refused(capsys, [*GAINS, "--tau", "0.01", "--a-peak", "0.01"],
+            "numeric failure (LinAlgError: Singular matrix)")
+
+
+def test_zero_steps_is_refused_standing_is_walk_enabled_false():
+    from scenarios import schema
+
+    with pytest.raises(schema.ScenarioError, match=r"walk.steps: 0 outside the valid range \[1, "):
+        schema.override(catalog.load("walk"), {"walk.steps": 0})

@@ -179,3 +179,15 @@ def test_g1_stands_through_the_same_harness(tmp_path):
 def test_view_without_a_recording_is_refused(tmp_path, capsys):
     assert cli(["view", str(tmp_path)]) == 2
     assert "no recording" in capsys.readouterr().err
+
+
+def test_walk_steps_n_takes_n_steps(tmp_path):
+    """One step declared: the walk stops after it (it used to take a second one)."""
+    out = tmp_path / "one-step"
+    summary = run(short("walk", 3.5, **{"walk.steps": 1, "record.rerun": False}), out,
+                  quiet=True)
+    assert not summary["fell"] and summary["status"] == "complete"
+    assert summary["steps"] == 1
+    stances = {tuple(s) for m in read_mcap(out / "data.mcap", ["/wbc"])[0]["/wbc"]
+               for s in m["stance"]}
+    assert len([s for s in stances if len(s) == 1]) == 1  # one single support: one foot swung
