@@ -198,16 +198,17 @@ def sweep_dir(out: Path, tau: float) -> Path:
     return Path(out) / f"tau-{round(tau * 1000):03d}ms"
 
 
-def _sweep_into(scenario: Scenario, ctxs: list[RunContext], out: Path, quiet: bool,
+def _sweep_into(scenario: Scenario, ctxs: list[RunContext], rd: RunDir, quiet: bool,
                 stop: StopRequest) -> dict:
-    """The sweep's runs into ``out/tau-<ms>ms`` (already prepared); a combined summary. An
-    interruption ends the sweep with the run it stopped."""
+    """The sweep's runs into ``rd.path/tau-<ms>ms`` (already prepared); a combined summary.
+    An interruption ends the sweep with the run it stopped."""
+    out = rd.path
     (out / "scenario.toml").write_text(schema.dumps(scenario))
     rows = []
     for ctx in ctxs:
         sub = sweep_dir(out, ctx.tau)
         sub.mkdir()
-        summary = _run_into(ctx, sub, quiet, stop)
+        summary = _run_into(ctx, sub, quiet, stop, rd)
         rows.append({"tau": ctx.tau, "passed": summary["passed"], "fell": summary["fell"],
                      "status": summary["status"],
                      "assumption_violations": summary["assumption_violations"],
@@ -259,8 +260,10 @@ def certificate_record(ctx: RunContext) -> dict:
             "model": ctx.model.model, "omega": ctx.model.omega, "gamma": ctx.model.gamma}
 
 
-def _run_into(ctx: RunContext, out: Path, quiet: bool, stop: StopRequest) -> dict:
-    """One prepared run into the existing directory ``out``; its summary."""
+def _run_into(ctx: RunContext, out: Path, quiet: bool, stop: StopRequest,
+              rd: RunDir | None = None) -> dict:
+    """One prepared run into the existing directory ``out``; its summary. ``rd`` is told to
+    keep the directory on an error once the plant's loop has ended (it has a log then)."""
     toml_text = schema.dumps(resolved_scenario(ctx))
     (out / "scenario.toml").write_text(toml_text)
     mcap = McapLog(out / "data.mcap")
@@ -273,6 +276,8 @@ def _run_into(ctx: RunContext, out: Path, quiet: bool, stop: StopRequest) -> dic
             from scenarios.sim.plant import run_mujoco  # MuJoCo loads only for MuJoCo runs
 
             summary = run_mujoco(ctx, out, mcap, progress, stop)
+        if rd is not None:
+            rd.keep = True
         mcap.write(STATUS_TOPIC, summary["ticks"] * ctx.tau, {
             "status": summary["status"], "ticks": summary["ticks"], "n_ticks": ctx.n_ticks,
             "fell": summary["fell"], "error": summary.get("error", ""),
@@ -302,8 +307,8 @@ def run(scenario: Scenario, out: str | Path, quiet: bool = False,
         check_resolved(ctx)
     with RunDir(out, force) as rd, StopRequest() as stop:
         if scenario.sweep_tau:
-            summary = _sweep_into(scenario, ctxs, rd.path, quiet, stop)
+            summary = _sweep_into(scenario, ctxs, rd, quiet, stop)
         else:
-            summary = _run_into(ctxs[0], rd.path, quiet, stop)
+            summary = _run_into(ctxs[0], rd.path, quiet, stop, rd)
         rd.commit()
     return summary

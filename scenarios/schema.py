@@ -210,6 +210,9 @@ def _check_consistency(sc: spec.Scenario) -> None:
     if sc.plant == "linear" and sc.walk.enabled:  # the exact LIP has no feet to step with
         raise ScenarioError('walk.enabled: true needs plant = "mujoco"; the linear plant '
                             "only stands (valid: false)")
+    if sc.walk.enabled and sc.model == "px":  # the MPC's constraints are on the CoM or p_c
+        raise ScenarioError('walk.enabled: the walking MPC plans with model "pcc" or "pdxp"; '
+                            'got model = "px" (valid for standing only)')
     if sc.gains.mode == "fixed" and sc.gains.k <= 0.0:
         raise ScenarioError(f"gains.k: {sc.gains.k!r} must be > 0 with fixed gains")
 

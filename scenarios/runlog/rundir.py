@@ -86,13 +86,14 @@ class RunDir:
     Refused (before anything is written): ``out`` a file; ``out`` a non-empty directory or a
     killed run's staging directory present, unless ``force`` (which replaces them whole); ``out``
     locked by another run. Leaving the block without ``commit`` (an exception) keeps the staging
-    directory, marked incomplete by its name.
+    directory, marked incomplete by its name, once ``keep`` is set; before, removes it.
     """
 
     def __init__(self, out: Path, force: bool = False):
         self.out = Path(out)
         self.path = staging_dir(self.out)
         self.force = force
+        self.keep = False  # set once the run has logged something: then kept on an error
         self._lock = RunLock(self.out)
 
     def __enter__(self) -> RunDir:
@@ -123,7 +124,10 @@ class RunDir:
         """Replace ``out`` with the staging directory; return ``out``."""
         return move_into_place(self.path, self.out)
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, exc_type, *exc) -> None:
+        # an error before the run logged anything (its set-up failed) leaves nothing to recover
+        if exc_type is not None and not self.keep and self.path.exists():
+            _remove(self.path)
         self._lock.__exit__()
 
 

@@ -141,3 +141,10 @@ def test_zero_steps_is_refused_standing_is_walk_enabled_false():
 
     with pytest.raises(schema.ScenarioError, match=r"walk.steps: 0 outside the valid range \[1, "):
         schema.override(catalog.load("walk"), {"walk.steps": 0})
+
+
+def test_px_walking_is_refused_before_a_directory_exists(capsys, tmp_path):
+    text = 'name = "px-walk"\nmodel = "px"\nduration = 1.0\n[walk]\nenabled = true\n'
+    refused(capsys, ["run", _toml(tmp_path, text), "--out", str(tmp_path / "o")],
+            'walk.enabled: the walking MPC plans with model "pcc" or "pdxp"')
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.toml"]

@@ -22,7 +22,7 @@ import scenarios.runner as runner
 from scenarios import catalog, schema
 from scenarios.cli import main as cli
 from scenarios.runlog.mcap import read_contents, read_mcap
-from scenarios.runlog.rundir import RunLock, staging_dir
+from scenarios.runlog.rundir import RunDirError, RunLock, staging_dir
 
 ROOT = Path(__file__).resolve().parents[2]
 RERUN = Path(sys.executable).parent / "rerun"
@@ -330,3 +330,44 @@ def test_a_file_cut_inside_its_summary_section_reads_whole(done, tmp_path):
     p.write_bytes(data[: summary_start // 2])
     msgs, note = read_mcap(p)
     assert note.startswith("truncated after") and "/feedback" not in msgs
+
+
+def test_a_set_up_failure_leaves_no_directory(tmp_path, monkeypatch, capsys):
+    from controller.errors import BoundwalkError
+
+    def failing(*a, **kw):
+        raise BoundwalkError("robot: injected set-up failure")
+
+    monkeypatch.setattr(runner, "run_linear", failing)
+    out = tmp_path / "setup"
+    assert cli(["run", str(lip_file(tmp_path, 0.5, False)), "--out", str(out), "--quiet"]) == 2
+    assert capsys.readouterr().err == "boundwalk: robot: injected set-up failure\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["lip.toml"]  # no run, staging, lock
+
+
+def test_a_sweep_runs_each_period_into_one_directory_and_an_interrupt_ends_it(
+        tmp_path, monkeypatch, capsys):
+    sweep = lip(0.5, sweep_tau=[0.01, 0.02], **{"record.rerun": False})
+    out = tmp_path / "sweep"
+    summary = runner.run(sweep, out, quiet=True)
+    assert summary["status"] == "complete" and summary["passed"]
+    assert sorted(p.name for p in out.iterdir()) == ["scenario.toml", "summary.json",
+                                                      "tau-010ms", "tau-020ms"]
+    assert cli(["check", str(out)]) == 0
+    with pytest.raises(RunDirError, match="exists and is not empty"):
+        runner.run(sweep, out, quiet=True)
+    tick = runner._linear_tick
+
+    def interrupting(ctx, i, logs):
+        if i == 10:
+            os.kill(os.getpid(), signal.SIGINT)
+        return tick(ctx, i, logs)
+
+    monkeypatch.setattr(runner, "_linear_tick", interrupting)
+    summary = runner.run(sweep, out, quiet=True, force=True)
+    assert summary["status"] == "interrupted" and not summary["passed"]
+    assert [r["status"] for r in summary["sweep"]] == ["interrupted"]  # the next never started
+    assert sorted(p.name for p in out.iterdir()) == ["scenario.toml", "summary.json",
+                                                      "tau-010ms"]
+    capsys.readouterr()
+    assert cli(["check", str(out)]) == 2
