@@ -30,7 +30,12 @@ BOUNDWALK = [sys.executable, "-m", "scenarios.cli"]
 # The MuJoCo loop is not bit-reproducible from one process to the next (measured: two runs of the
 # same 5 s walk differ by 1.7e-11 to 5.5e-8 m, with one thread and a fixed hash seed alike; a 3 s
 # stand by 0 or 2.1e-9 m), so MuJoCo runs compare within TOLERANCE; the linear plant and the
-# figures are bit-identical.
+# figures are bit-identical. The cause (issue 16): ProxQP's vectorised builds, which proxsuite
+# loads on an AVX2/AVX512 machine, return different last bits for the same problem from one fresh
+# solver to the next in one process (the WBC's first QP of a run: 2 distinct solutions over 60
+# solvers, for AVX2 and AVX512 alike), presumably as the heap alignment of their internal buffers
+# varies; the generic build (proxsuite_pywrap) gave one solution in 60. The QP inputs are
+# bit-identical across processes; the MuJoCo state differs from the first step after that QP.
 TOLERANCE = {"stand-3s": 1e-6, "walk-5s": 1e-6, "walk-all-disturbances-5s": 1e-6}
 RUNS = {
     "lip-worst-case": ("lip_worst_case.toml", None),
