@@ -371,3 +371,30 @@ def test_a_sweep_runs_each_period_into_one_directory_and_an_interrupt_ends_it(
                                                       "tau-010ms"]
     capsys.readouterr()
     assert cli(["check", str(out)]) == 2
+
+
+def test_an_edited_summary_changes_no_verdict(done, tmp_path, capsys):
+    bad = tmp_path / "bad"
+    shutil.copytree(done[0], bad)
+    _rewrite(bad / "data.mcap", bump_tick=100)
+    summary = json.loads((bad / "summary.json").read_text())
+    summary.update(passed=True, bound_violations=0)
+    (bad / "summary.json").write_text(json.dumps(summary))
+    assert cli(["check", str(bad)]) == 1  # the verdict comes from the log, never the summary
+    (bad / "summary.json").unlink()
+    assert cli(["check", str(bad)]) == 1
+
+
+def test_a_flipped_byte_in_the_data_is_a_cut_never_a_pass(tmp_path, capsys):
+    out = tmp_path / "flip"
+    runner.run(lip(20.0, **{"record.rerun": False}), out, quiet=True)
+    data = bytearray((out / "data.mcap").read_bytes())
+    summary_start = int.from_bytes(data[-28:-20], "little")
+    where = summary_start // 2  # inside a compressed chunk of /feedback ticks
+    data[where] ^= 0xFF
+    (out / "data.mcap").write_bytes(bytes(data))
+    log = read_contents(out / "data.mcap", ["/feedback"])
+    assert log.note.startswith("truncated after") and 0 < len(log.messages["/feedback"]) < 2000
+    capsys.readouterr()
+    assert cli(["check", str(out)]) == 2
+    assert "truncated after" in capsys.readouterr().err
