@@ -53,8 +53,10 @@ def run_scenario(name_or_path: str, out: str | None, quiet: bool, overrides: dic
 
 
 def _ticks(summary: dict) -> int:
-    return sum(r.get("ticks", 0) for r in summary["sweep"]) if "sweep" in summary else summary[
-        "ticks"]
+    """Feedback ticks logged (a sweep's summary has them per run)."""
+    if "sweep" in summary:
+        return sum(r.get("ticks", 0) for r in summary["sweep"])
+    return summary["ticks"]
 
 
 def _error(summary: dict) -> str:

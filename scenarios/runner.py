@@ -210,7 +210,8 @@ def _sweep_into(scenario: Scenario, ctxs: list[RunContext], rd: RunDir, quiet: b
         sub.mkdir()
         summary = _run_into(ctx, sub, quiet, stop, rd)
         rows.append({"tau": ctx.tau, "passed": summary["passed"], "fell": summary["fell"],
-                     "status": summary["status"],
+                     "status": summary["status"], "ticks": summary["ticks"],
+                     "error": summary.get("error", ""),
                      "assumption_violations": summary["assumption_violations"],
                      "variables": summary["variables"], "gains": summary["gains"],
                      "u_peak": summary["u_peak"], "timing": summary["timing"]})

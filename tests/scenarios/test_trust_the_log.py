@@ -364,7 +364,11 @@ def test_a_sweep_runs_each_period_into_one_directory_and_an_interrupt_ends_it(
         return tick(ctx, i, logs)
 
     monkeypatch.setattr(runner, "_linear_tick", interrupting)
-    summary = runner.run(sweep, out, quiet=True, force=True)
+    path = tmp_path / "sweep.toml"
+    path.write_text(schema.dumps(sweep))
+    assert cli(["run", str(path), "--out", str(out), "--quiet", "--force"]) == 130
+    assert "interrupted after 11 feedback ticks" in capsys.readouterr().err
+    summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "interrupted" and not summary["passed"]
     assert [r["status"] for r in summary["sweep"]] == ["interrupted"]  # the next never started
     assert sorted(p.name for p in out.iterdir()) == ["scenario.toml", "summary.json",
