@@ -89,7 +89,9 @@ def check_log(run_dir: Path) -> int:
         print_table(result.variables, result.assumption_violations)
         if result.fell:
             print("FELL")
-        print("check: passed" if result.passed else "check: FAILED")
+        verdict = "passed" if result.passed else "FAILED" if result.violated or result.fell \
+            else "INCOMPLETE"  # no violation in the ticks there are, but not the whole run
+        print(f"check: {verdict}")
     if any(r.violated or r.fell for r in results.values()):
         return exits.FAILED
     for name, result in results.items():

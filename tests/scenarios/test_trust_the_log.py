@@ -137,7 +137,9 @@ def test_sigint_stops_at_a_tick_and_the_log_says_interrupted(tmp_path, monkeypat
                             capture_output=True, text=True, timeout=120)
     assert verify.returncode == 0, verify.stderr
     assert cli(["check", str(out)]) == 2
-    assert "the run was interrupted after 121 of 500 ticks" in capsys.readouterr().err
+    printed = capsys.readouterr()
+    assert "the run was interrupted after 121 of 500 ticks" in printed.err
+    assert "check: INCOMPLETE" in printed.out
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
 
 
