@@ -1,8 +1,9 @@
 """Run outputs: MCAP (machine-readable, re-checkable) and Rerun (for people).
 
-MCAP: JSON messages with a JSON schema per topic, written in small chunks with an index, so a run
-that dies leaves a file readable up to its last complete chunk (:func:`read_mcap` then reports the
-truncation instead of failing). Body poses use Foxglove's ``foxglove.FrameTransform`` layout.
+MCAP: JSON messages with a JSON schema per topic (:mod:`scenarios.runlog.schemas`), written in
+small chunks with an index, so a run that dies leaves a file readable up to its last complete
+chunk (:func:`read_mcap` then reports the truncation instead of failing). Body poses use
+Foxglove's ``foxglove.FrameTransform`` layout.
 """
 
 from __future__ import annotations
@@ -21,31 +22,7 @@ from mcap.records import Channel, DataEnd, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
-FRAME_TRANSFORM_SCHEMA = {
-    "title": "foxglove.FrameTransform",
-    "description": "A transform between two reference frames in 3D space",
-    "type": "object",
-    "properties": {
-        "timestamp": {
-            "type": "object",
-            "properties": {"sec": {"type": "integer"}, "nsec": {"type": "integer"}},
-        },
-        "parent_frame_id": {"type": "string"},
-        "child_frame_id": {"type": "string"},
-        "translation": {
-            "type": "object",
-            "properties": {k: {"type": "number"} for k in "xyz"},
-        },
-        "rotation": {
-            "type": "object",
-            "properties": {k: {"type": "number"} for k in "xyzw"},
-        },
-    },
-}
-
-
-def _generic_schema(title: str) -> dict[str, Any]:
-    return {"title": title, "type": "object", "additionalProperties": True}
+from scenarios.runlog.schemas import schema_for
 
 
 def jsonable(value: Any, finite: bool = False) -> Any:
@@ -78,10 +55,7 @@ class McapLog:
 
     def _channel(self, topic: str) -> int:
         if topic not in self._channels:
-            if topic == "/tf":
-                schema = FRAME_TRANSFORM_SCHEMA
-            else:
-                schema = _generic_schema(f"boundwalk{topic.replace('/', '.')}")
+            schema = schema_for(topic)
             sid = self._writer.register_schema(
                 name=schema["title"], encoding="jsonschema", data=json.dumps(schema).encode()
             )
@@ -213,7 +187,7 @@ def reindex(path: Path, status: dict[str, Any] | None = None) -> int:
                     break
         if status is not None:
             sid = writer.register_schema("boundwalk.status", "jsonschema",
-                                         json.dumps(_generic_schema("boundwalk.status")).encode())
+                                         json.dumps(schema_for(STATUS_TOPIC)).encode())
             ch = writer.register_channel(STATUS_TOPIC, "json", sid)
             ns = round(float(status.get("t", 0.0)) * 1e9)
             writer.add_message(ch, ns, json.dumps(jsonable(status)).encode(), ns)

@@ -68,6 +68,14 @@ def test_logs_read_back_with_foxglove_transforms(walk_run):
     assert 'mode = "fixed"' in scenario  # the optimal gains are written out for re-checking
 
 
+def test_every_message_of_a_walk_has_a_real_schema(walk_run):
+    from channel_check import validate_channels
+
+    topics = validate_channels(walk_run[0] / "data.mcap", limit=300)
+    assert {"/feedback", "/wbc", "/mpc", "/supports", "/footsteps", "/tf", "/certificate",
+            "/status"} <= topics
+
+
 def test_emergency_stop_comes_to_rest_inside_the_support(tmp_path):
     out = tmp_path / "estop"
     summary = run(short("emergency-stop", 6.0, **{"walk.stop_at": 2.3}), out, quiet=True)

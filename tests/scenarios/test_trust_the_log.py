@@ -194,6 +194,9 @@ def test_sigkill_leaves_an_incomplete_log_that_recover_finishes(tmp_path, capsys
     assert not staging.exists()
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "killed" and summary["ticks"] == n and not summary["passed"]
+    from channel_check import validate_channels
+
+    assert "/status" in validate_channels(out / "data.mcap", limit=50)  # schemas kept, too
     with open(out / "data.mcap", "rb") as f:  # rewritten with an index: every tick kept
         reader = make_reader(f)
         assert reader.get_summary().statistics.channel_message_counts
@@ -404,3 +407,20 @@ def test_a_flipped_byte_in_the_data_is_a_cut_never_a_pass(tmp_path, capsys):
     capsys.readouterr()
     assert cli(["check", str(out)]) == 2
     assert "truncated after" in capsys.readouterr().err
+
+
+def test_every_message_of_a_linear_run_has_a_real_schema(done):
+    from channel_check import validate_channels
+
+    assert validate_channels(done[0] / "data.mcap") == {"/feedback", "/certificate",
+                                                          "/status"}
+
+
+def test_a_schema_refuses_a_field_it_does_not_declare():
+    import jsonschema
+
+    from scenarios.runlog.schemas import schema_for
+
+    with pytest.raises(jsonschema.ValidationError, match="'surprise' was unexpected"):
+        jsonschema.validate({"status": "complete", "ticks": 1, "n_ticks": 1, "fell": False,
+                             "error": "", "signal": "", "surprise": 1}, schema_for("/status"))
