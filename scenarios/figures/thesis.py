@@ -35,8 +35,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from controller.errors import BoundwalkError
+from scenarios import exits
 from scenarios.figures import compute
 from scenarios.figures.compute import DEFAULT_OMEGA, GAMMA, GRID, TAU_MAPS, Context, FigureData
+from scenarios.inputs import check_count, check_omega, check_period
 from scenarios.runlog.mcap import jsonable
 
 
@@ -115,6 +117,9 @@ def _cmd_figures(args: argparse.Namespace) -> int:
         import robots  # lazily: only the robot description, to read its omega
 
         omega = robots.load(args.robot).omega
+    check_period(args.tau)
+    check_omega(omega)
+    check_count(args.grid, "grid", 2, 2000)  # 2: a map needs both ends of each axis
     only = [s.strip() for s in args.only.split(",")] if args.only else None
     start = time.perf_counter()
     paths = make_figures(args.out, omega, args.tau, args.gamma, args.grid, only,
@@ -125,7 +130,8 @@ def _cmd_figures(args: argparse.Namespace) -> int:
 
 def add_commands(sub) -> None:
     """Register ``boundwalk figures`` on an argparse subparsers object."""
-    p = sub.add_parser("figures", help="regenerate the thesis's figures (PNG + JSON data)")
+    p = sub.add_parser("figures", help="regenerate the thesis's figures (PNG + JSON data)",
+                       epilog=exits.EPILOG)
     p.add_argument("--out", required=True, type=Path, help="output directory")
     p.add_argument("--omega", type=float, default=DEFAULT_OMEGA,
                    help=f"natural frequency [1/s] (default {DEFAULT_OMEGA}, TALOS)")
