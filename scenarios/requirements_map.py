@@ -106,7 +106,7 @@ def verify(answer: Answer, base: Scenario, out: Path) -> dict:
 
     src, lines, rows = answer.source, [], []
     for name, sc in _verification_runs(answer, base):
-        summary = run(sc, out / "verify" / name, quiet=True)
+        summary = run(sc, out / "verify" / name, quiet=True, force=True)  # our own output
         pc = summary["variables"].get("pc_x", {})
         rows.append({"run": name, "passed": summary["passed"], "fell": summary["fell"],
                      "pc_utilisation": pc.get("utilisation"), "log": str(out / "verify" / name)})
