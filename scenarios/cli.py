@@ -127,6 +127,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _add_run_commands(sub) -> None:
     # imported here so that `boundwalk bounds` does not load MuJoCo and matplotlib
+    from scenarios.campaign import add_commands as add_sweep
     from scenarios.commands import add_commands
     from scenarios.figures.report import add_commands as add_report
     from scenarios.figures.thesis import add_commands as add_figures
@@ -134,6 +135,7 @@ def _add_run_commands(sub) -> None:
     add_commands(sub)
     add_figures(sub)
     add_report(sub)
+    add_sweep(sub)
 
 
 def main(argv: list[str] | None = None) -> int:
