@@ -62,8 +62,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
           f"(violations in {s['runs_with_violations']}, fell {s['fell']})")
     if s["runs_per_minute"]:
         where = s["engine"] if s["workers"] is None else f"{s['engine']} x {s['workers']}"
-        print(f"{s['ran']} runs in {s['wall_s']:.1f} s on {where}: "
-              f"{s['runs_per_minute']:.1f} runs/min")
+        print(f"{s['ran']} runs in {s['runs_wall_s']:.1f} s on {where}: "
+              f"{s['runs_per_minute']:.1f} runs/min (engine start {s['engine_start_s']:.1f} s)")
     print(f"{'worst run':<14}{'status':<9}{'passed':<8}{'viol':>6}{'util':>8}  variable  "
           "parameters")
     for w in s["worst"]:

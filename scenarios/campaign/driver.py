@@ -124,18 +124,21 @@ def run_campaign(campaign: Campaign, out: str | Path | None = None, engine: str 
     start = time.perf_counter()
     try:
         if engine == "ray":
-            engines.run_ray(tasks, workers, address, on_done)
+            ready = engines.run_ray(tasks, workers, address, on_done)
         else:
-            engines.run_local(tasks, n_workers, on_done)
+            ready = engines.run_local(tasks, n_workers, on_done)
     finally:
         bar.close()
-    wall = time.perf_counter() - start
+    end = time.perf_counter()
+    wall, runs_wall = end - start, end - ready
     table = [flatten(rows[r.run_id], axes) for r in runs if r.run_id in rows]
     write_table(table, out)
     info = {"name": campaign.name, "base": campaign.base, "axes": axes, "engine": engine,
             "workers": n_workers if engine == "local" or not address else None,
             "address": address, "ran": len(tasks), "skipped": len(runs) - len(tasks),
-            "wall_s": wall, "runs_per_minute": 60.0 * len(tasks) / wall if tasks else None,
+            "wall_s": wall, "engine_start_s": ready - start, "runs_wall_s": runs_wall,
+            # throughput of the runs: from the engine ready (a local Ray's start excluded)
+            "runs_per_minute": 60.0 * len(tasks) / runs_wall if tasks else None,
             "out": str(out)}
     summary = summarise(table, info, out, worst)
     drawn = []

@@ -13,6 +13,7 @@ dependencies of pyproject.toml.
 from __future__ import annotations
 
 import os
+import time
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
@@ -37,10 +38,12 @@ def _plant(tasks: list[RunTask]) -> str:
     return "mujoco" if any('plant = "mujoco"' in t.text for t in tasks) else "linear"
 
 
-def run_local(tasks: list[RunTask], workers: int, on_done: OnDone) -> None:
-    """Run the tasks on a pool of ``workers`` processes (concurrent.futures)."""
+def run_local(tasks: list[RunTask], workers: int, on_done: OnDone) -> float:
+    """Run the tasks on a pool of ``workers`` processes (concurrent.futures); returns when the
+    engine was ready (time.perf_counter; its workers start with the first runs)."""
+    ready = time.perf_counter()
     if not tasks:
-        return
+        return ready
     with ProcessPoolExecutor(max_workers=min(workers, len(tasks)), initializer=warm,
                              initargs=(_plant(tasks),)) as pool:
         futures = {pool.submit(execute, task): task for task in tasks}
@@ -50,12 +53,14 @@ def run_local(tasks: list[RunTask], workers: int, on_done: OnDone) -> None:
             except Exception as exc:  # the pool worker itself died: its run is lost, not the rest
                 row = failure_row(futures[future], "crashed", f"worker lost ({exc!r})")
             on_done(row)
+    return ready
 
 
 def run_ray(tasks: list[RunTask], workers: int | None, address: str | None,
-            on_done: OnDone) -> None:
+            on_done: OnDone) -> float:
     """Run the tasks as Ray tasks of one CPU each: on the cluster at ``address``, else on a
-    local Ray of ``workers`` CPUs started for the campaign and shut down after it."""
+    local Ray of ``workers`` CPUs started for the campaign and shut down after it. Returns
+    when Ray was ready (time.perf_counter, after ``ray.init``)."""
     import ray
 
     if address:
@@ -66,6 +71,7 @@ def run_ray(tasks: list[RunTask], workers: int | None, address: str | None,
         path = os.pathsep.join(p for p in (str(ROOT), os.environ.get("PYTHONPATH")) if p)
         ray.init(num_cpus=workers or default_workers(), include_dashboard=False,
                  log_to_driver=False, runtime_env={"env_vars": {"PYTHONPATH": path}})
+    ready = time.perf_counter()
     try:
         remote = ray.remote(num_cpus=1, max_retries=0)(execute)
         pending = {remote.remote(task): task for task in tasks}
@@ -80,3 +86,4 @@ def run_ray(tasks: list[RunTask], workers: int | None, address: str | None,
             on_done(row)
     finally:
         ray.shutdown()  # a local Ray stops; from a cluster, the driver disconnects
+    return ready

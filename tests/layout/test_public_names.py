@@ -8,7 +8,7 @@ import pkgutil
 import pytest
 
 PACKAGES = ("controller", "controller.walking", "robots", "wbc", "scenarios", "scenarios.runlog",
-            "scenarios.sim", "scenarios.figures", "scenarios.catalog")
+            "scenarios.sim", "scenarios.figures", "scenarios.catalog", "scenarios.campaign")
 
 
 def import_every_submodule(package: str) -> None:
