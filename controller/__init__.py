@@ -57,6 +57,8 @@ _WHERE = {
     "simulate": "linear",
     "worst_case_injection": "linear",
     "outer_mrpi": "rakovic",
+    "InterSampleBound": "intersample",
+    "intersample_bounds": "intersample",
     "Certificate": "certificate",
     "check_axis": "certificate",
     "make_certificate": "certificate",

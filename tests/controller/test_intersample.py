@@ -1,0 +1,81 @@
+"""The bound between feedback instants (controller.intersample) on the exact linear plant."""
+
+import numpy as np
+import pytest
+
+from controller.certificate import make_certificate
+from controller.intersample import intersample_bounds, support_at, worst_case_at
+from controller.linear import Injected, LinearCoMPlant, simulate
+from controller.models import CoMModel, Gains
+from controller.optimal import optimal_gains
+from controller.uncertainty import SourceBounds
+
+OMEGA = 3.346  # TALOS
+A_PEAK = 1e-3
+SOURCES = SourceBounds(a_peak=A_PEAK)
+# gains whose error peaks inside the period (the sampled bound misses it)
+INTERIOR = [(CoMModel("pcc", OMEGA), 0.2, Gains(3.0, 0.3), "c"),
+            (CoMModel("pdxp", OMEGA, 50.0), 0.2, Gains(3.0, 0.05), "xi")]
+
+
+def cert_of(model, tau, gains, w_perp=0.0):
+    return make_certificate(model, tau, gains, SOURCES, w_perp)
+
+
+@pytest.mark.parametrize(("model", "tau", "gains", "key"), INTERIOR)
+def test_the_worst_case_sequence_reaches_the_intersample_bound_on_the_exact_plant(
+        model, tau, gains, key):
+    cert = cert_of(model, tau, gains)
+    bound = intersample_bounds(cert)[key]
+    assert 0.0 < bound.at < tau and bound.bound > 1.01 * bound.sampled
+    assert bound.error <= 1e-7 * bound.reached
+    row = cert.rows()[key]
+    seq, last = worst_case_at(cert, row, bound.at, length=600)
+    assert np.all(np.abs(seq) <= cert.u_peak) and abs(last) == cert.u_peak == A_PEAK
+    n = len(seq)
+    zeros = np.zeros(n)
+    log = simulate(model, gains, tau, 0.0,
+                   Injected(seq, zeros, zeros, np.zeros((n, model.n_states)), zeros))
+    x_n = log.x[-1]  # the error at t_N (zero reference)
+    k_row = gains.row(model.model)
+    x_s = LinearCoMPlant(model, bound.at, 0.0, x_n).step(float(k_row @ x_n) + last)
+    reached = abs(float(row @ x_s))
+    assert reached == pytest.approx(bound.bound, rel=1e-6)
+    assert reached <= bound.bound * (1 + 1e-12)
+    # at the feedback instants the same run stays within the sampled bound
+    assert np.max(np.abs(log.x @ row)) <= cert.bounds[key] * (1 + 1e-9)
+
+
+@pytest.mark.parametrize(("model", "tau", "gains", "key"), INTERIOR)
+def test_the_bound_is_above_the_support_at_every_instant_of_the_period(model, tau, gains, key):
+    cert = cert_of(model, tau, gains, w_perp=2e-5)  # with a declared residual orthogonal to B
+    bounds = intersample_bounds(cert)
+    for name, row in cert.rows().items():
+        b = bounds[name]
+        values = [support_at(cert, row, s) for s in np.linspace(0.0, tau, 1001)]
+        assert max(values) <= b.bound
+        assert b.reached <= b.bound <= b.reached * (1 + 1e-7)
+        # at the instant the support is the certificate's sampled bound (with the residual)
+        assert support_at(cert, row, 0.0) == pytest.approx(cert.bounds[name], rel=1e-9)
+        # ... and at the end of the period too, without it: the held-input flow does not
+        # have the period's own residual, which the next instant's bound covers
+        plain = cert_of(model, tau, gains)
+        assert support_at(plain, row, tau) == pytest.approx(plain.bounds[name], rel=1e-9)
+    held = cert.input_key  # the input error is held over the period
+    assert bounds[held].bound == cert.bounds[held]
+
+
+@pytest.mark.parametrize("tau", [0.01, 0.05, 0.1, 0.2])
+def test_with_optimal_gains_the_sampled_bounds_hold_between_the_samples(tau):
+    model = CoMModel("pcc", OMEGA)
+    cert = cert_of(model, tau, optimal_gains(model, tau, SOURCES).gains)
+    for key, b in intersample_bounds(cert).items():
+        assert b.bound <= cert.bounds[key] * (1 + 1e-7), key
+
+
+def test_a_bad_instant_or_tolerance_is_refused():
+    cert = cert_of(CoMModel("pcc", OMEGA), 0.2, Gains(3.0, 0.3))
+    with pytest.raises(ValueError, match=r"s: 0.3 outside the period \[0, 0.2\] s"):
+        support_at(cert, cert.rows()["c"], 0.3)
+    with pytest.raises(ValueError, match=r"rtol: 0.0; valid: \(0, 1\)"):
+        intersample_bounds(cert, rtol=0.0)
