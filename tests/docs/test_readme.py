@@ -26,3 +26,14 @@ def test_the_readme_example_runs_and_passes(tmp_path, monkeypatch):
     assert (passed, checked) == ("True", "True")
     assert 0.0 < float(utilisation) <= 1.0
     assert (tmp_path / "logs" / "my-walk" / "data.mcap").exists()
+
+
+def test_the_readme_campaign_expands_to_checked_runs(tmp_path):
+    from scenarios.campaign import expand, load_campaign
+
+    block = re.findall(r"```toml\n(.*?)```", README.read_text(), flags=re.S)[0]
+    (tmp_path / "c.toml").write_text(block)
+    runs = expand(load_campaign(tmp_path / "c.toml"))
+    assert len(runs) == 3 * 3 * 2 * 2 == len({r.run_id for r in runs})
+    assert {r.scenario.tau for r in runs} <= {0.01, 0.02, 0.03, 0.04, 0.05}
+    assert all(r.scenario.duration == 2.0 and r.scenario.name == "stand" for r in runs)

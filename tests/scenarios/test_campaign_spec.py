@@ -117,3 +117,14 @@ def test_a_base_with_sweep_tau_becomes_an_axis_on_tau():
     taus = sorted(r.scenario.tau for r in runs)
     assert taus == [0.01, 0.05, 0.1, 0.2]
     assert all(r.scenario.sweep_tau == () for r in runs)
+
+
+def test_the_shipped_example_campaign_expands_to_valid_runs():
+    from pathlib import Path
+
+    import scenarios.campaign
+
+    path = Path(scenarios.campaign.__file__).parent / "examples" / "walk_envelope.toml"
+    runs = expand(load_campaign(path))
+    assert len(runs) == 5 * 4 * 2 * 3 * 2 == len({r.run_id for r in runs})
+    assert all(r.scenario.walk.enabled and r.scenario.duration == 6.0 for r in runs)
