@@ -5,13 +5,17 @@
 Each configuration runs the same campaign (``stand``, ``--runs`` seeds of ``--duration`` s) into a
 fresh directory and prints runs per minute, measured from the engine ready to the last run (a
 local Ray's start-up printed apart), and the ratio to the same engine's single worker (ideal: N).
-It reports; it asserts nothing (the machine's load, printed beside each line, moves it).
+Beside it: the workers' occupancy (the share of their time spent in runs: 1 when the engine
+adds no idle time), the mean run's wall and CPU seconds (a run slowed by other jobs on the
+machine takes more wall time for the same CPU time) and the load average before. It reports;
+it asserts nothing.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import statistics
 import sys
 import tempfile
 from pathlib import Path
@@ -29,8 +33,8 @@ def main(argv: list[str] | None = None) -> int:
     counts = [int(w) for w in args.workers.split(",")]
     sets = [f"seed=1:{args.runs}:1", f"duration={args.duration}"]
     print(f"stand, {args.runs} runs of {args.duration:g} s; cores: {os.cpu_count()}")
-    print(f"{'engine':<7}{'workers':>8}{'runs/min':>10}{'x 1 worker':>12}{'start s':>9}"
-          f"{'load':>7}")
+    print(f"{'engine':<7}{'workers':>8}{'runs/min':>10}{'x 1 worker':>12}{'occupancy':>11}"
+          f"{'run s':>7}{'cpu s':>7}{'start s':>9}{'load':>7}")
     with tempfile.TemporaryDirectory() as tmp:
         for engine in args.engines.split(","):
             single = None
@@ -45,8 +49,11 @@ def main(argv: list[str] | None = None) -> int:
                 rate = s["runs_per_minute"]
                 single = single or (rate if n == 1 else None)
                 ratio = f"{rate / single:.2f}" if single else "-"
-                print(f"{engine:<7}{n:>8}{rate:>10.1f}{ratio:>12}{s['engine_start_s']:>9.1f}"
-                      f"{load:>7.2f}", flush=True)
+                run_s = statistics.mean(r["wall_s"] for r in result.rows)
+                cpu_s = statistics.mean(r["cpu_s"] for r in result.rows)
+                print(f"{engine:<7}{n:>8}{rate:>10.1f}{ratio:>12}{s['worker_occupancy']:>11.2f}"
+                      f"{run_s:>7.2f}{cpu_s:>7.2f}{s['engine_start_s']:>9.1f}{load:>7.2f}",
+                      flush=True)
     return 0
 
 

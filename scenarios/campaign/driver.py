@@ -83,6 +83,13 @@ class _Bar:
             self.bar.close()
 
 
+def _occupancy(rows: dict, tasks: list[RunTask], workers: int, wall: float) -> float | None:
+    spent = [rows[t.run_id].get("wall_s") for t in tasks if t.run_id in rows]
+    spent = [w for w in spent if w is not None and w == w]
+    slots = min(workers, len(tasks)) * wall
+    return sum(spent) / slots if spent and slots > 0 else None
+
+
 def run_campaign(campaign: Campaign, out: str | Path | None = None, engine: str = "local",
                  workers: int | None = None, address: str | None = None,
                  timeout: float | None = None, quiet: bool = False, worst: int = 5,
@@ -139,6 +146,8 @@ def run_campaign(campaign: Campaign, out: str | Path | None = None, engine: str 
             "wall_s": wall, "engine_start_s": ready - start, "runs_wall_s": runs_wall,
             # throughput of the runs: from the engine ready (a local Ray's start excluded)
             "runs_per_minute": 60.0 * len(tasks) / runs_wall if tasks else None,
+            # the share of the workers' time spent in runs (1: the engine adds no idle time)
+            "worker_occupancy": _occupancy(rows, tasks, n_workers, runs_wall),
             "out": str(out)}
     summary = summarise(table, info, out, worst)
     drawn = []

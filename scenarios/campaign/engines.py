@@ -44,8 +44,9 @@ def run_local(tasks: list[RunTask], workers: int, on_done: OnDone) -> float:
     ready = time.perf_counter()
     if not tasks:
         return ready
-    with ProcessPoolExecutor(max_workers=min(workers, len(tasks)), initializer=warm,
-                             initargs=(_plant(tasks),)) as pool:
+    pool = ProcessPoolExecutor(max_workers=min(workers, len(tasks)), initializer=warm,
+                               initargs=(_plant(tasks),))
+    try:
         futures = {pool.submit(execute, task): task for task in tasks}
         for future in as_completed(futures):
             try:
@@ -53,6 +54,10 @@ def run_local(tasks: list[RunTask], workers: int, on_done: OnDone) -> float:
             except Exception as exc:  # the pool worker itself died: its run is lost, not the rest
                 row = failure_row(futures[future], "crashed", f"worker lost ({exc!r})")
             on_done(row)
+    except BaseException:  # an interrupt: drop the queued runs (a re-run resumes them)
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown()
     return ready
 
 

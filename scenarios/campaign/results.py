@@ -5,7 +5,8 @@ Columns: ``run_id``, ``key`` (the resume key), ``status`` (ok, error, timeout, c
 ``bound_violations``, ``violations.<var>`` and ``utilisation.<var>`` per logged variable
 (``c_x``, ``pc_y``, ``Z_x`` ...), ``utilisation_max`` and ``worst_variable``, the largest
 realised WBC error ``wbc_error_max_m`` (at ``wbc_error_t_s``) against ``wbc_budget_m`` and their
-ratio, ``steps``, ``wall_s`` and ``real_time_factor``.
+ratio, ``steps``, ``wall_s`` (the run, in its process), ``cpu_s`` (its CPU time) and
+``real_time_factor``.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ __all__ = ["flatten", "rank", "reproduce_command", "summarise", "write_table"]
 
 FIXED = ("passed", "fell", "assumption_violations", "bound_violations", "utilisation_max",
          "worst_variable", "wbc_error_max_m", "wbc_error_t_s", "wbc_budget_m",
-         "wbc_error_ratio", "steps", "wall_s", "real_time_factor")
+         "wbc_error_ratio", "steps", "wall_s", "cpu_s", "real_time_factor")
 
 
 def flatten(row: dict[str, Any], axes: list[str]) -> dict[str, Any]:

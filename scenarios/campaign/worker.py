@@ -56,7 +56,7 @@ def failure_row(task: RunTask, status: str, error: str, wall_s: float = math.nan
                 "bound_violations": 0, "variables": {}, "wbc_error_max_m": math.nan,
                 "wbc_error_t_s": math.nan, "wbc_budget_m": math.nan,
                 "wbc_error_ratio": math.nan, "steps": 0, "wall_s": wall_s,
-                "real_time_factor": math.nan})
+                "cpu_s": math.nan, "real_time_factor": math.nan})
     return row
 
 
@@ -114,7 +114,7 @@ def read_row(run_dir: Path) -> dict | None:
 def _child(task: RunTask) -> None:
     """Run the scenario (in the forked child) and write its row; an exception is a row too."""
     run_dir = Path(task.run_dir)
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     try:
         from scenarios.runner import run
 
@@ -124,6 +124,7 @@ def _child(task: RunTask) -> None:
     except Exception as exc:  # recorded as the run's result; the campaign goes on
         message = " ".join(f"{type(exc).__name__}: {exc}".split())
         row = failure_row(task, "error", message, time.perf_counter() - start)
+    row["cpu_s"] = time.process_time() - cpu
     _write_row(run_dir, row)
 
 

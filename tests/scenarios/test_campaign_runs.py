@@ -15,7 +15,7 @@ from scenarios.campaign import load_campaign, run_campaign
 from scenarios.campaign.results import rank, summarise
 from scenarios.cli import main as cli
 
-TIMING = {"wall_s", "real_time_factor"}
+TIMING = {"wall_s", "cpu_s", "real_time_factor"}
 
 
 def lin_campaign(tmp_path, axes="seed = [1, 2]\n\"actuation.peak\" = [0.002, 0.004]\n"):
