@@ -1,11 +1,13 @@
 """``boundwalk sweep SPEC``: run a campaign, print its worst runs with the command reproducing
 each. Exit code 0 when every run passed, 1 when any broke an assumption or a bound, fell, or did
-not finish (error, crash, timeout), 2 on a bad campaign (nothing runs then)."""
+not finish (error, crash, timeout), 2 on a bad campaign (nothing runs then), 130 when
+interrupted (the complete runs are kept)."""
 
 from __future__ import annotations
 
 import argparse
 import math
+import sys
 
 __all__ = ["add_commands", "cmd_sweep"]
 
@@ -53,8 +55,13 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if args.address and args.engine != "ray":
         raise CampaignError("address: needs --engine ray")
     campaign = load_campaign(args.spec, args.set)
-    result = run_campaign(campaign, args.out, args.engine, args.workers, args.address,
-                          args.timeout, args.quiet, max(args.worst, 0), not args.no_figures)
+    try:
+        result = run_campaign(campaign, args.out, args.engine, args.workers, args.address,
+                              args.timeout, args.quiet, max(args.worst, 0), not args.no_figures)
+    except KeyboardInterrupt:
+        print("boundwalk: sweep interrupted; the complete runs are kept: the same command "
+              "resumes", file=sys.stderr)
+        return 130
     s = result.summary
     status = ", ".join(f"{k} {v}" for k, v in s["status"].items() if v)
     print(f"campaign {s['name']}: {s['runs']} runs ({s['ran']} run now, {s['skipped']} already "

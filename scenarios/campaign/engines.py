@@ -69,13 +69,14 @@ def run_ray(tasks: list[RunTask], workers: int | None, address: str | None,
     import ray
 
     if address:
-        ray.init(address=address, log_to_driver=False, runtime_env={
+        ray.init(address=address, log_to_driver=False, logging_level="warning", runtime_env={
             "py_modules": [str(ROOT / p) for p in PACKAGES],
             "excludes": ["__pycache__", "*.nbi", "*.nbc"]})
     else:
         path = os.pathsep.join(p for p in (str(ROOT), os.environ.get("PYTHONPATH")) if p)
         ray.init(num_cpus=workers or default_workers(), include_dashboard=False,
-                 log_to_driver=False, runtime_env={"env_vars": {"PYTHONPATH": path}})
+                 log_to_driver=False, logging_level="warning",
+                 runtime_env={"env_vars": {"PYTHONPATH": path}})
     ready = time.perf_counter()
     try:
         remote = ray.remote(num_cpus=1, max_retries=0)(execute)
