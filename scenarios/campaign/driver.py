@@ -16,6 +16,7 @@ or timed-out run) from an empty directory.
 
 from __future__ import annotations
 
+import json
 import sys
 import time
 from dataclasses import dataclass, field
@@ -26,7 +27,6 @@ from scenarios.campaign import engines
 from scenarios.campaign.results import flatten, summarise, write_table
 from scenarios.campaign.spec import Campaign, CampaignError, RunSpec, expand, scenario_hash
 from scenarios.campaign.worker import RunTask, read_row
-from scenarios.schema import _toml_value
 
 __all__ = ["CampaignResult", "run_campaign"]
 
@@ -38,6 +38,11 @@ class CampaignResult:
     rows: list[dict[str, Any]]
     summary: dict[str, Any]
     figures: list[Path] = field(default_factory=list)
+
+
+def _toml_value(value: Any) -> str:
+    """A TOML value of a scalar or a list of them (their JSON text is valid TOML)."""
+    return json.dumps(value)
 
 
 def _campaign_toml(campaign: Campaign, axes: dict[str, list]) -> str:

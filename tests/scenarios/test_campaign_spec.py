@@ -128,3 +128,15 @@ def test_the_shipped_example_campaign_expands_to_valid_runs():
     runs = expand(load_campaign(path))
     assert len(runs) == 5 * 4 * 2 * 3 * 2 == len({r.run_id for r in runs})
     assert all(r.scenario.walk.enabled and r.scenario.duration == 6.0 for r in runs)
+
+
+def test_a_base_file_is_found_beside_the_campaign_file(tmp_path):
+    from scenarios import catalog, schema
+
+    sub = tmp_path / "campaigns"
+    sub.mkdir()
+    (sub / "mine.toml").write_text(schema.dumps(schema.override(
+        catalog.load("lip-worst-case"), {"name": "mine", "duration": 0.2})))
+    camp = load_campaign(write(sub, 'base = "mine.toml"\n[axes]\nseed = [1, 2]\n'))
+    runs = expand(camp)
+    assert camp.name == "c" and [r.scenario.name for r in runs] == ["mine", "mine"]
