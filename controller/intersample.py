@@ -27,6 +27,13 @@ split until that bound is within ``rtol`` of the largest h evaluated, so the sup
 period, so its bound (4.8) is the same between the instants. The declared residual orthogonal to
 B of the current period (a realised input varying within it, not a held one) is not part of this
 flow: it is added at the end of the period, where the sampled bound covers it.
+
+A plant whose realised input p(r) varies within the period around the input u seen by the
+discrete dynamics (MuJoCo's WBC) adds int_0^s Phi(s - r) H (p(r) - u) dr; with |p - u| <= delta
+(``deviation``) its part along L is at most delta int_0^s |L Phi(r) H| dr, computed exactly:
+L Phi(r) H is a sum of two exponentials (pcc: e^{+-omega r}; pdxp: e^{omega r}, e^{-gamma r};
+px: one), so it changes sign at most once, at r0, and the integral is |L Gamma(r0)| +
+|L Gamma(s) - L Gamma(r0)|. The realised input error itself is then within its bound + delta.
 """
 
 from __future__ import annotations
@@ -35,6 +42,7 @@ import heapq
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.optimize import brentq
 
 from controller.models import ModelError, closed_loop
 from controller.mrpi import orthogonal_direction, orthogonal_peak
@@ -73,8 +81,9 @@ class InterSampleBound:
 class _Flow:
     """The loop's matrices, and the support h of one row at any s and its linearisation."""
 
-    def __init__(self, cert, row: np.ndarray):
+    def __init__(self, cert, row: np.ndarray, deviation: float = 0.0):
         model = cert.model
+        self.deviation = float(deviation)
         self.tau = cert.tau
         self.model = model
         g, hvec = model.continuous()
@@ -114,25 +123,50 @@ class _Flow:
         lphi = self.row @ phi
         return lphi, float(self.row @ gam), lphi + float(self.row @ gam) * self.k, lphi
 
+    def drift(self, s: float) -> float:
+        """deviation * int_0^s |L Phi(r) H| dr (0 without a deviation)."""
+        if self.deviation == 0.0 or s == 0.0:
+            return 0.0
+
+        def rate(r: float) -> float:
+            return float(self.row @ self.model.discretise(r)[0] @ self.h)
+
+        def lgam(r: float) -> float:
+            return float(self.row @ self.model.discretise(r)[1])
+
+        if rate(0.0) * rate(s) < 0.0:  # the one sign change
+            r0 = brentq(rate, 0.0, s, xtol=1e-15, rtol=1e-15)
+            return self.deviation * (abs(lgam(r0)) + abs(lgam(s) - lgam(r0))) * (1 + 1e-12)
+        return self.deviation * abs(lgam(s)) * (1 + 1e-12)
+
     def support(self, s: float, upper: bool = False) -> float:
         _, lg, lm, _ = self.rows(s)
-        return self._value(lg, lm, upper)
+        return self._value(lg, lm, upper) + self.drift(s)
 
     def interval_upper(self, a: float, width: float) -> tuple[float, float]:
-        """(h(a) lower, an upper bound of h over [a, a + width])."""
+        """(h(a) lower, an upper bound of h over [a, a + width]); the drift term grows with s,
+        so its value at a + width bounds it on the interval."""
         lphi, lg, lm, _ = self.rows(a)
-        low = self._value(lg, lm, upper=False)
+        low = self._value(lg, lm, upper=False) + self.drift(a)
         here = self._value(lg, lm, upper=True)
         lin = self._value(lg + width * float(lphi @ self.h), lm + width * (lphi @ self.p), True)
         scale = float(np.linalg.norm(lphi)) * np.exp(max(self.mu, 0.0) * width)
-        return low, max(here, lin) + 0.5 * width * width * self.c2 * scale
+        return low, max(here, lin) + 0.5 * width * width * self.c2 * scale + self.drift(
+            min(a + width, self.tau))
 
 
-def support_at(cert, row, s: float) -> float:
-    """h(s): the bound of L x~(t_i + s) for a row L (n,), s in [0, tau] [s]."""
+def support_at(cert, row, s: float, deviation: float = 0.0) -> float:
+    """h(s): the bound of L x~(t_i + s) for a row L (n,), s in [0, tau] [s]; ``deviation``:
+    the bound of the realised input's variation within the period [m] (module docstring)."""
     if not 0.0 <= s <= cert.tau:
         raise ModelError(f"s: {s!r} outside the period [0, {cert.tau!r}] s")
-    return _Flow(cert, np.asarray(row, dtype=float)).support(s)
+    return _Flow(cert, np.asarray(row, dtype=float), _deviation(deviation)).support(s)
+
+
+def _deviation(value: float) -> float:
+    if not (np.isfinite(value) and value >= 0.0):
+        raise ModelError(f"deviation: {value!r}; valid: a finite input variation >= 0 m")
+    return float(value)
 
 
 def _supremum(flow: _Flow, rtol: float, start: int) -> tuple[float, float, float]:
@@ -163,18 +197,24 @@ def _supremum(flow: _Flow, rtol: float, start: int) -> tuple[float, float, float
     return best, at, best
 
 
-def intersample_bounds(cert, rtol: float = 1e-7, start: int = 32) -> dict[str, InterSampleBound]:
+def intersample_bounds(cert, rtol: float = 1e-7, start: int = 32, deviation: float = 0.0
+                       ) -> dict[str, InterSampleBound]:
     """The bound over a whole period of each state variable of ``cert`` (keys as its bounds:
-    ``c``, ``cdot``, ``xi``, ``pc`` (pdxp)), and of the held input error (same as sampled)."""
+    ``c``, ``cdot``, ``xi``, ``pc`` (pdxp)), and of the held input error (same as sampled).
+
+    ``deviation`` [m]: the bound of the realised input's variation around the held one within
+    the period (0: a held input, the exact linear plant)."""
     if not 0.0 < rtol < 1.0:
         raise ModelError(f"rtol: {rtol!r}; valid: (0, 1)")
+    deviation = _deviation(deviation)
     out = {}
     for key, row in cert.rows().items():
-        flow = _Flow(cert, row)
+        flow = _Flow(cert, row, deviation)
         reached, at, bound = _supremum(flow, rtol, start)
         out[key] = InterSampleBound(cert.bounds[key], bound, reached, at, bound - reached)
     key = cert.input_key
-    out[key] = InterSampleBound(cert.bounds[key], cert.bounds[key], cert.bounds[key], 0.0, 0.0)
+    held = cert.bounds[key] + deviation
+    out[key] = InterSampleBound(cert.bounds[key], held, held, 0.0, 0.0)
     return out
 
 

@@ -79,3 +79,25 @@ def test_a_bad_instant_or_tolerance_is_refused():
         support_at(cert, cert.rows()["c"], 0.3)
     with pytest.raises(ValueError, match=r"rtol: 0.0; valid: \(0, 1\)"):
         intersample_bounds(cert, rtol=0.0)
+
+
+@pytest.mark.parametrize(("model", "tau", "gains", "key"), INTERIOR)
+def test_a_varying_realised_input_adds_its_exact_integral(model, tau, gains, key):
+    """The drift term delta int_0^s |L Phi(r) H| dr against a fine quadrature of the integrand,
+    and its effect on the bound: at least the held-input bound, at most that plus the drift at
+    the period's end."""
+    cert = cert_of(model, tau, gains)
+    delta = 5e-4
+    _, h = model.continuous()
+    for name, row in cert.rows().items():
+        r = np.linspace(0.0, tau, 200_001)
+        rate = np.array([abs(row @ model.discretise(t)[0] @ h) for t in r[::1000]])
+        dense = np.abs(np.interp(r, r[::1000], rate))
+        quad = np.trapezoid(dense, r) * delta
+        drift = support_at(cert, row, tau, deviation=delta) - support_at(cert, row, tau)
+        assert drift == pytest.approx(quad, rel=1e-3)
+        held = intersample_bounds(cert)[name].bound
+        varying = intersample_bounds(cert, deviation=delta)[name].bound
+        assert held < varying <= held + drift * (1 + 1e-9)
+    with pytest.raises(ValueError, match=r"deviation: -1\.0; valid"):
+        intersample_bounds(cert, deviation=-1.0)
