@@ -67,6 +67,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     print(f"campaign {s['name']}: {s['runs']} runs ({s['ran']} run now, {s['skipped']} already "
           f"complete; {status}); passed {s['passed']}, failed {s['failed']} "
           f"(violations in {s['runs_with_violations']}, fell {s['fell']})")
+    if s["between_checked"]:
+        print(f"between the instants, every 1 ms state of {s['between_checked']} runs: "
+              f"{s['between_violations']} violations, {s['between_assumption_violations']} "
+              "assumption violations")
     if s["runs_per_minute"]:
         where = s["engine"] if s["workers"] is None else f"{s['engine']} x {s['workers']}"
         print(f"{s['ran']} runs in {s['runs_wall_s']:.1f} s on {where}: "

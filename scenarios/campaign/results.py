@@ -6,7 +6,9 @@ Columns: ``run_id``, ``key`` (the resume key), ``status`` (ok, error, timeout, c
 (``c_x``, ``pc_y``, ``Z_x`` ...), ``utilisation_max`` and ``worst_variable``, the largest
 realised WBC error ``wbc_error_max_m`` (at ``wbc_error_t_s``) against ``wbc_budget_m`` and their
 ratio, ``steps``, ``wall_s`` (the run, in its process), ``cpu_s`` (its CPU time) and
-``real_time_factor``.
+``real_time_factor``; for MuJoCo runs the check of every 1 ms state against the bound over a
+whole period (``scenarios.between``): ``between_violations``,
+``between_assumption_violations`` and ``between.<var>`` (utilisation).
 """
 
 from __future__ import annotations
@@ -21,8 +23,9 @@ from typing import Any
 __all__ = ["flatten", "rank", "reproduce_command", "summarise", "write_table"]
 
 FIXED = ("passed", "fell", "assumption_violations", "bound_violations", "utilisation_max",
-         "worst_variable", "wbc_error_max_m", "wbc_error_t_s", "wbc_budget_m",
-         "wbc_error_ratio", "steps", "wall_s", "cpu_s", "real_time_factor")
+         "worst_variable", "between_violations", "between_assumption_violations",
+         "wbc_error_max_m", "wbc_error_t_s", "wbc_budget_m", "wbc_error_ratio", "steps",
+         "wall_s", "cpu_s", "real_time_factor")
 
 
 def flatten(row: dict[str, Any], axes: list[str]) -> dict[str, Any]:
@@ -40,6 +43,8 @@ def flatten(row: dict[str, Any], axes: list[str]) -> dict[str, Any]:
         flat[f"violations.{key}"] = variables[key]["violations"]
     for key in sorted(variables):
         flat[f"utilisation.{key}"] = utils[key]
+    for key, util in sorted(row.get("between", {}).items()):
+        flat[f"between.{key}"] = util
     return flat
 
 
@@ -72,12 +77,13 @@ def write_table(rows: list[dict], out: Path) -> list[str]:
 
 
 def rank(rows: list[dict]) -> list[dict]:
-    """Worst first: runs that did not finish, then falls, then by violations, then by the
-    largest utilisation of any bound."""
+    """Worst first: runs that did not finish, then falls, then by violations (at the instants
+    and between them), then by the largest utilisation of any bound."""
     def badness(r: dict) -> tuple:
         util = r.get("utilisation_max")
         return (r["status"] != "ok", bool(r.get("fell")),
-                (r.get("bound_violations") or 0) + (r.get("assumption_violations") or 0),
+                (r.get("bound_violations") or 0) + (r.get("assumption_violations") or 0)
+                + _count(r, "between_violations") + _count(r, "between_assumption_violations"),
                 util if util is not None and math.isfinite(util) else math.inf)
     return sorted(rows, key=badness, reverse=True)
 
@@ -86,6 +92,15 @@ def reproduce_command(run_dir: Path) -> str:
     """The command that re-runs a campaign run alone, exactly (its input scenario)."""
     return f"boundwalk run {run_dir / 'input.toml'} --out {run_dir.parent.parent / 'repro'}" \
            f"/{run_dir.name}"
+
+
+def _finite(value) -> bool:
+    return value is not None and math.isfinite(value)
+
+
+def _count(row: dict, key: str) -> int:
+    value = row.get(key)
+    return int(value) if _finite(value) else 0
 
 
 def _stats(values: list[float]) -> dict[str, float]:
@@ -111,6 +126,8 @@ def summarise(rows: list[dict], info: dict[str, Any], out: Path, worst: int) -> 
                    | {"params": {a: r.get(a) for a in info["axes"]},
                       "command": reproduce_command(run_dir),
                       "check": f"boundwalk check {run_dir}"})
+    between = [r for r in rows if _count(r, "between_violations")
+               + _count(r, "between_assumption_violations")]
     summary = {
         **info,
         "runs": len(rows),
@@ -122,13 +139,20 @@ def summarise(rows: list[dict], info: dict[str, Any], out: Path, worst: int) -> 
         "assumption_violations": sum(r.get("assumption_violations") or 0 for r in rows),
         "runs_with_violations": sum(bool((r.get("bound_violations") or 0)
                                          + (r.get("assumption_violations") or 0)) for r in rows),
+        "between_checked": sum(_finite(r.get("between_violations")) for r in rows),
+        "between_violations": sum(_count(r, "between_violations") for r in rows),
+        "between_assumption_violations": sum(_count(r, "between_assumption_violations")
+                                             for r in rows),
         "utilisation": {c.split(".", 1)[1]: _stats([r.get(c) for r in rows]) for c in util_cols},
+        "between_utilisation": {c.split(".", 1)[1]: _stats([r.get(c) for r in rows])
+                                for c in sorted({c for r in rows for c in r
+                                                 if c.startswith("between.")})},
         "wbc_error": {"max_m": _stats([r.get("wbc_error_max_m") for r in rows])["max"],
                       "max_ratio_to_budget": _stats([r.get("wbc_error_ratio")
                                                      for r in rows])["max"]},
         "worst": top,
     }
-    summary["all_passed"] = summary["failed"] == 0
+    summary["all_passed"] = summary["failed"] == 0 and not between
     (out / "campaign.json").write_text(json.dumps(_clean(summary), indent=2))
     return summary
 

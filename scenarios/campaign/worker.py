@@ -56,7 +56,8 @@ def failure_row(task: RunTask, status: str, error: str, wall_s: float = math.nan
                 "bound_violations": 0, "variables": {}, "wbc_error_max_m": math.nan,
                 "wbc_error_t_s": math.nan, "wbc_budget_m": math.nan,
                 "wbc_error_ratio": math.nan, "steps": 0, "wall_s": wall_s,
-                "cpu_s": math.nan, "real_time_factor": math.nan})
+                "cpu_s": math.nan, "real_time_factor": math.nan, "between_violations": math.nan,
+                "between_assumption_violations": math.nan, "between": {}})
     return row
 
 
@@ -82,6 +83,7 @@ def result_row(task: RunTask, summary: dict, wall_s: float) -> dict[str, Any]:
     row = _base_row(task, "ok")
     variables = {k: {"utilisation": float(v["utilisation"]), "violations": int(v["violations"])}
                  for k, v in summary.get("variables", {}).items()}
+    row.update(_between(run_dir, resolved))
     row.update({
         "passed": bool(summary["passed"]), "fell": bool(summary.get("fell", False)),
         "assumption_violations": int(summary.get("assumption_violations", 0)),
@@ -95,6 +97,26 @@ def result_row(task: RunTask, summary: dict, wall_s: float) -> dict[str, Any]:
     if summary.get("error"):
         row["error"] = str(summary["error"])
     return row
+
+
+def _between(run_dir: Path, resolved) -> dict[str, Any]:
+    """The 1 ms check of a MuJoCo run (``scenarios.between``): its violations, assumption
+    violations and utilisation per variable; NaN where it does not apply (the linear plant,
+    Pd->XP) or the run ended early."""
+    from scenarios.between import write_between
+    from scenarios.logcheck import IncompleteLogError
+
+    none = {"between_violations": math.nan, "between_assumption_violations": math.nan,
+            "between": {}}
+    if resolved.plant != "mujoco" or resolved.model == "pdxp":
+        return none
+    try:
+        result = write_between(run_dir)
+    except IncompleteLogError:
+        return none
+    return {"between_violations": sum(v["violations"] for v in result.variables.values()),
+            "between_assumption_violations": result.assumption_violations,
+            "between": {k: v["utilisation"] for k, v in result.variables.items()}}
 
 
 def _write_row(run_dir: Path, row: dict) -> None:

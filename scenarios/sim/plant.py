@@ -279,6 +279,7 @@ def _steps(sim: MujocoRun, stats: _Stats, wbc_log: WbcLog, n_steps: int, stop_at
         out = sim.wbc.step(WBCCommand(p_c_cmd=p_wbc, stance=contact.stance, swing=contact.swing))
         data.ctrl[:] = out.tau
         t1 = time.perf_counter()
+        x_step = sim.states()  # the state at t, for the 1 ms check (mj_step recomputes from it)
         mujoco.mj_step(model, data)
         t2 = time.perf_counter()
         sim.pc_last = realised_ccop(robot)
@@ -289,7 +290,7 @@ def _steps(sim: MujocoRun, stats: _Stats, wbc_log: WbcLog, n_steps: int, stop_at
         t3 = time.perf_counter()
         if (k + 1) % pose_every == 0:
             _log_poses(sim, stats.sim_time)
-        wbc_log.add(stats.sim_time, out, p_cmd, n_now, sim.pc_last, contact.stance)
+        wbc_log.add(stats.sim_time, out, p_cmd, n_now, sim.pc_last, contact.stance, x_step)
         if (k + 1) % sim.tau_ticks == 0:
             wbc_log.flush(sim.mcap)
         stats.record(k, out.qp_solve_us, 1e6 * (t1 - t0), 1e6 * (t2 - t1),
@@ -309,18 +310,19 @@ def _force_loop(sim: MujocoRun, p_cmd: np.ndarray) -> np.ndarray:
 
 
 class WbcLog:
-    """The WBC's per-step status, times, commanded and realised cCoP, written as one /wbc
-    message per feedback period (arrays, one entry per 1 ms step)."""
+    """The WBC's per-step status, times, commanded and realised cCoP, and the true state (2, n)
+    at the step's start t - h, written as one /wbc message per feedback period (arrays, one
+    entry per 1 ms step, t its end)."""
 
-    FIELDS = ("t", "status", "qp_us", "tick_us", "pc_cmd", "n", "pc_realised", "stance")
+    FIELDS = ("t", "status", "qp_us", "tick_us", "pc_cmd", "n", "pc_realised", "stance", "x")
 
     def __init__(self):
         self.rows: dict[str, list] = {f: [] for f in self.FIELDS}
 
-    def add(self, t, out, p_cmd, n_now, pc, stance) -> None:
+    def add(self, t, out, p_cmd, n_now, pc, stance, x) -> None:
         for name, value in zip(self.FIELDS, (t, out.status, out.qp_solve_us, out.tick_us,
                                              p_cmd.tolist(), n_now.tolist(), pc.tolist(),
-                                             stance), strict=True):
+                                             stance, x.tolist()), strict=True):
             self.rows[name].append(value)
 
     def flush(self, mcap: McapLog) -> None:

@@ -4,9 +4,11 @@ import csv
 import json
 import math
 import os
+import shutil
 import signal
 import time
 
+import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
@@ -141,11 +143,16 @@ def test_ray_gives_the_same_results_as_the_local_pool(lin_local, tmp_path):
     assert all(same(a, b) for a, b in zip(result.rows, local, strict=True))
 
 
+@pytest.fixture(scope="module")
+def mj_campaign(tmp_path_factory):
+    out = tmp_path_factory.mktemp("mj") / "mj"
+    campaign = load_campaign("stand-worst-case", ["seed=1,2", "duration=0.5"])
+    return out, run_campaign(campaign, out, workers=2, quiet=True)
+
+
 @pytest.mark.slow
-def test_a_mujoco_campaign_measures_the_wbc_error_against_its_budget(tmp_path):
-    out = tmp_path / "mj"
-    campaign = load_campaign("stand", ["seed=1,2", "duration=0.5"])
-    result = run_campaign(campaign, out, workers=2, quiet=True)
+def test_a_mujoco_campaign_measures_the_wbc_error_against_its_budget(mj_campaign):
+    out, result = mj_campaign
     assert len(result.rows) == 2
     for row in result.rows:
         assert row["status"] == "ok", row["error"]
@@ -154,3 +161,39 @@ def test_a_mujoco_campaign_measures_the_wbc_error_against_its_budget(tmp_path):
                                                        / row["wbc_budget_m"])
         assert cli(["check", str(out / "runs" / row["run_id"])]) == (0 if row["passed"] else 1)
     assert (out / "figures" / "wbc_error.png").stat().st_size > 0
+
+
+@pytest.mark.slow
+def test_every_1ms_state_is_checked_against_the_bound_over_the_period(mj_campaign, lin_local):
+    out, result = mj_campaign
+    for row in result.rows:
+        run_dir = out / "runs" / row["run_id"]
+        between = json.loads((run_dir / "between.json").read_text())
+        sampled = json.loads((run_dir / "summary.json").read_text())["variables"]
+        assert between["steps"] == 500 and between["passed"]
+        assert row["between_violations"] == 0 == row["between_assumption_violations"]
+        for key, v in between["variables"].items():
+            assert v["bound"] >= v["sampled_bound"] == pytest.approx(sampled[key]["bound"])
+            # the steps include the instants themselves: never less than the sampled maximum
+            assert v["max_error"] >= sampled[key]["max_error"] * (1 - 1e-9)
+            assert row[f"between.{key}"] == pytest.approx(v["utilisation"])
+        # the 1 ms log's state at each instant is the feedback tick's own
+        from scenarios.runlog.mcap import read_mcap
+        from scenarios.runlog.ticks import read_feedback
+
+        ticks, _ = read_feedback(run_dir)
+        first = read_mcap(run_dir / "data.mcap", ["/wbc"])[0]["/wbc"][3]["x"][0]
+        np.testing.assert_allclose(first, [ticks[3].axes[a].x for a in ("x", "y")],
+                                   rtol=0, atol=1e-12)
+    # a declared actuation bound below the injected one fails the 1 ms check too
+    from scenarios.between import check_between
+
+    tampered = out / "tampered"
+    shutil.copytree(out / "runs" / result.rows[0]["run_id"], tampered)
+    toml = tampered / "scenario.toml"
+    text = toml.read_text()
+    assert "peak = 0.012" in text
+    toml.write_text(text.replace("peak = 0.012", "peak = 0.004"))
+    assert not check_between(tampered).passed
+    with pytest.raises(ValueError, match="the 1 ms check needs a MuJoCo run of model pcc or px"):
+        check_between(lin_local[0] / "runs" / next((lin_local[0] / "runs").iterdir()).name)

@@ -1,0 +1,114 @@
+"""The check between feedback instants: every 1 ms state of a MuJoCo run against the bound of
+its variable over a whole period (``controller.intersample``).
+
+Within period i the reference flows under its held input, x_ref(s) = Phi(s) x_ref_i +
+Gamma(s) u_ref_i, and the true state x(t_i + s) is the one logged per simulation step (``/wbc``,
+``x``: the state at the step's start). The bound is the held-input one plus the drift of the
+realised cCoP's variation p(r) - u_i within the period, delta = 2 x the WBC's instantaneous
+budget (the convention of ``controller.certificate.w_perp_bound``); that variation is the
+assumption, checked per step too (``assumption_violations``), as |u^| <= u_peak is at the
+instants. Models P->CCdot and P->X (whose state flows under the realised cCoP); Pd->XP's state
+holds the realised CoP itself, whose lag the 1 ms log does not separate, and is refused.
+``write_between`` writes the verdict as ``between.json`` beside the run's summary (the campaign
+worker does, for every MuJoCo run it can check).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from controller.certificate import RTOL
+from controller.intersample import intersample_bounds
+from scenarios import schema
+from scenarios.budgets import budget_for
+from scenarios.logcheck import IncompleteLogError, certificate_of
+from scenarios.runlog.mcap import read_mcap
+from scenarios.spec import AXES, ScenarioError
+
+__all__ = ["BetweenResult", "check_between", "write_between"]
+
+
+@dataclass(frozen=True)
+class BetweenResult:
+    """Per variable row (``c_x``, ``xi_y``, ...) of the 1 ms check: max |error|, the bound over
+    the period, the sampled bound, utilisation and violations; the per-step assumption
+    violations (|p(r) - u_i| > delta); delta [m]; the steps checked."""
+
+    variables: dict[str, dict[str, float]]
+    assumption_violations: int
+    deviation: float
+    steps: int
+
+    @property
+    def passed(self) -> bool:
+        return not self.assumption_violations and not any(
+            v["violations"] for v in self.variables.values())
+
+
+def _steps(run_dir: Path, n_states: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """t (M,) of each step's start [s], x (M, 2, n) and the realised cCoP (M, 2)."""
+    msgs, note = read_mcap(run_dir / "data.mcap", ["/wbc"])
+    rows = msgs.get("/wbc", [])
+    if note or not rows or "x" not in rows[0]:
+        raise IncompleteLogError(f"{run_dir / 'data.mcap'}: {note or 'no 1 ms states (/wbc x)'}")
+    t = np.concatenate([np.asarray(r["t"], float) for r in rows])
+    x = np.concatenate([np.asarray(r["x"], float).reshape(-1, 2, n_states) for r in rows])
+    pc = np.concatenate([np.asarray(r["pc_realised"], float) for r in rows])
+    h = float(t[1] - t[0]) if len(t) > 1 else float(t[0])
+    return t - h, x, pc
+
+
+def check_between(run_dir: str | Path, rtol: float = 1e-7) -> BetweenResult:
+    """Check every 1 ms state of a MuJoCo run against the inter-sample bounds."""
+    run_dir = Path(run_dir)
+    sc = schema.load(run_dir / "scenario.toml")
+    if sc.plant != "mujoco" or sc.model == "pdxp":
+        raise ScenarioError(f"model: the 1 ms check needs a MuJoCo run of model pcc or px, got "
+                            f"{sc.plant} / {sc.model}")
+    cert, ticks = certificate_of(run_dir)
+    delta = 2.0 * budget_for(sc).instantaneous
+    bounds = intersample_bounds(cert, rtol=rtol, deviation=delta)
+    t, x, pc = _steps(run_dir, cert.model.n_states)
+    tau = cert.tau
+    period = np.floor(t / tau + 1e-9).astype(int)
+    keep = period < len(ticks)  # the steps of closed periods
+    t, x, pc, period = t[keep], x[keep], pc[keep], period[keep]
+    s = t - period * tau
+    # Phi(s), Gamma(s) once per step offset (s takes tau / h values)
+    offsets, inverse = np.unique(np.round(s, 9), return_inverse=True)
+    mats = [cert.model.discretise(float(o)) for o in offsets]
+    phi = np.array([m[0] for m in mats])[inverse]
+    gam = np.array([m[1] for m in mats])[inverse]
+    variables: dict[str, dict[str, float]] = {}
+    assumption = 0
+    for j, axis in enumerate(AXES):
+        x_ref = np.array([tk.axes[axis].x_ref for tk in ticks])[period]
+        u_ref = np.array([tk.axes[axis].u_ref for tk in ticks])[period]
+        u = np.array([tk.axes[axis].u for tk in ticks])[period]
+        ref = np.einsum("mij,mj->mi", phi, x_ref) + gam * u_ref[:, None]
+        err = x[:, j, :] - ref
+        bad = ~(np.abs(pc[:, j] - u) <= delta * (1 + RTOL) + 1e-15)
+        assumption += int(np.sum(bad))
+        for key, row in cert.rows().items():
+            values = np.abs(err @ row)
+            b = bounds[key]
+            top = float(np.nanmax(values)) if values.size else 0.0
+            viol = int(np.sum(~(values <= b.bound * (1 + RTOL) + 1e-15)))
+            variables[f"{key}_{axis}"] = {
+                "max_error": top, "bound": float(b.bound), "sampled_bound": float(b.sampled),
+                "utilisation": top / float(b.bound) if b.bound > 0 else 0.0, "violations": viol}
+    return BetweenResult(variables, assumption, delta, len(t))
+
+
+def write_between(run_dir: str | Path) -> BetweenResult:
+    """Check a run between its instants and write ``between.json`` beside its summary."""
+    result = check_between(run_dir)
+    (Path(run_dir) / "between.json").write_text(json.dumps({
+        "passed": result.passed, "assumption_violations": result.assumption_violations,
+        "deviation_m": result.deviation, "steps": result.steps,
+        "variables": result.variables}, indent=2))
+    return result
