@@ -36,12 +36,14 @@ __all__ = ["BetweenResult", "check_between", "write_between"]
 class BetweenResult:
     """Per variable row (``c_x``, ``xi_y``, ...) of the 1 ms check: max |error|, the bound over
     the period, the sampled bound, utilisation and violations; the per-step assumption
-    violations (|p(r) - u_i| > delta); delta [m]; the steps checked."""
+    violations (|p(r) - u_i| > delta); delta [m] and the largest |p(r) - u_i| [m]; the steps
+    checked."""
 
     variables: dict[str, dict[str, float]]
     assumption_violations: int
     deviation: float
     steps: int
+    deviation_max: float = 0.0
 
     @property
     def passed(self) -> bool:
@@ -84,15 +86,17 @@ def check_between(run_dir: str | Path, rtol: float = 1e-7) -> BetweenResult:
     phi = np.array([m[0] for m in mats])[inverse]
     gam = np.array([m[1] for m in mats])[inverse]
     variables: dict[str, dict[str, float]] = {}
-    assumption = 0
+    assumption, worst = 0, 0.0
     for j, axis in enumerate(AXES):
         x_ref = np.array([tk.axes[axis].x_ref for tk in ticks])[period]
         u_ref = np.array([tk.axes[axis].u_ref for tk in ticks])[period]
         u = np.array([tk.axes[axis].u for tk in ticks])[period]
         ref = np.einsum("mij,mj->mi", phi, x_ref) + gam * u_ref[:, None]
         err = x[:, j, :] - ref
-        bad = ~(np.abs(pc[:, j] - u) <= delta * (1 + RTOL) + 1e-15)
+        dev = np.abs(pc[:, j] - u)
+        bad = ~(dev <= delta * (1 + RTOL) + 1e-15)
         assumption += int(np.sum(bad))
+        worst = max(worst, float(np.nanmax(dev, initial=0.0)))
         for key, row in cert.rows().items():
             values = np.abs(err @ row)
             b = bounds[key]
@@ -101,7 +105,7 @@ def check_between(run_dir: str | Path, rtol: float = 1e-7) -> BetweenResult:
             variables[f"{key}_{axis}"] = {
                 "max_error": top, "bound": float(b.bound), "sampled_bound": float(b.sampled),
                 "utilisation": top / float(b.bound) if b.bound > 0 else 0.0, "violations": viol}
-    return BetweenResult(variables, assumption, delta, len(t))
+    return BetweenResult(variables, assumption, delta, len(t), worst)
 
 
 def write_between(run_dir: str | Path) -> BetweenResult:
@@ -109,6 +113,7 @@ def write_between(run_dir: str | Path) -> BetweenResult:
     result = check_between(run_dir)
     (Path(run_dir) / "between.json").write_text(json.dumps({
         "passed": result.passed, "assumption_violations": result.assumption_violations,
-        "deviation_m": result.deviation, "steps": result.steps,
+        "deviation_m": result.deviation, "deviation_max_m": result.deviation_max,
+        "steps": result.steps,
         "variables": result.variables}, indent=2))
     return result

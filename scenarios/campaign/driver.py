@@ -9,9 +9,10 @@ Layout of ``out`` (default ``logs/<campaign>``)::
                              plus input.toml (the scenario asked for) and campaign-row.json
     results.parquet, results.csv, campaign.json, figures/*.png
 
-A run is complete when its campaign-row.json has status ``ok`` and the key (the hash of its
-scenario) of this campaign; a re-run skips it, and re-does every other (an interrupted, crashed
-or timed-out run) from an empty directory.
+A run is complete when its campaign-row.json has the key (the hash of its scenario) of this
+campaign and status ``ok`` (with its summary.json) or ``refused`` (the certificate refused the
+scenario); a re-run skips it, and re-does every other (an interrupted, crashed, failed or
+timed-out run) from an empty directory.
 """
 
 from __future__ import annotations
@@ -56,8 +57,9 @@ def _campaign_toml(campaign: Campaign, axes: dict[str, list]) -> str:
 
 def _complete(run: RunSpec, run_dir: Path) -> dict | None:
     row = read_row(run_dir)
-    if row and row.get("status") == "ok" and row.get("key") == scenario_hash(run.text) \
-            and (run_dir / "summary.json").exists():
+    if row and row.get("key") == scenario_hash(run.text) and (
+            row.get("status") == "refused"
+            or (row.get("status") == "ok" and (run_dir / "summary.json").exists())):
         return row
     return None
 

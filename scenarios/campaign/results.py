@@ -1,6 +1,7 @@
 """A campaign's results: one flat row per run (Parquet and CSV), campaign.json, the worst runs.
 
-Columns: ``run_id``, ``key`` (the resume key), ``status`` (ok, error, timeout, crashed),
+Columns: ``run_id``, ``key`` (the resume key), ``status`` (ok, refused, error, timeout,
+crashed),
 ``error``, each axis by its dotted key, ``passed``, ``fell``, ``assumption_violations``,
 ``bound_violations``, ``violations.<var>`` and ``utilisation.<var>`` per logged variable
 (``c_x``, ``pc_y``, ``Z_x`` ...), ``utilisation_max`` and ``worst_variable``, the largest
@@ -20,10 +21,13 @@ import statistics
 from pathlib import Path
 from typing import Any
 
+from scenarios.campaign.worker import COMPLETE, STATUSES
+
 __all__ = ["flatten", "rank", "reproduce_command", "summarise", "write_table"]
 
 FIXED = ("passed", "fell", "assumption_violations", "bound_violations", "utilisation_max",
          "worst_variable", "between_violations", "between_assumption_violations",
+         "between_deviation_max_m", "between_deviation_m",
          "wbc_error_max_m", "wbc_error_t_s", "wbc_budget_m", "wbc_error_ratio", "steps",
          "wall_s", "cpu_s", "real_time_factor")
 
@@ -81,7 +85,7 @@ def rank(rows: list[dict]) -> list[dict]:
     and between them), then by the largest utilisation of any bound."""
     def badness(r: dict) -> tuple:
         util = r.get("utilisation_max")
-        return (r["status"] != "ok", bool(r.get("fell")),
+        return (r["status"] not in COMPLETE, r["status"] != "ok", bool(r.get("fell")),
                 (r.get("bound_violations") or 0) + (r.get("assumption_violations") or 0)
                 + _count(r, "between_violations") + _count(r, "between_assumption_violations"),
                 util if util is not None and math.isfinite(util) else math.inf)
@@ -113,8 +117,7 @@ def _stats(values: list[float]) -> dict[str, float]:
 def summarise(rows: list[dict], info: dict[str, Any], out: Path, worst: int) -> dict:
     """campaign.json: counts, utilisation per variable (median, max), the WBC error against
     its budget, the worst runs with their commands; written to ``out`` and returned."""
-    statuses = {s: sum(r["status"] == s for r in rows) for s in ("ok", "error", "timeout",
-                                                                   "crashed")}
+    statuses = {s: sum(r["status"] == s for r in rows) for s in STATUSES}
     util_cols = sorted({c for r in rows for c in r if c.startswith("utilisation.")})
     ranked = rank(rows)
     top = []

@@ -2,10 +2,12 @@
 
 :func:`execute` is what every engine calls (a process-pool worker, a Ray task): it forks a
 child that runs the scenario into its run directory and derives the run's result row, and waits
-at most the timeout. A child that raises is recorded as ``error``, one that dies (a signal, a
-segfault) as ``crashed``, one that overruns as ``timeout`` (killed); none of these stops the
-other runs. The row is written beside the run as ``campaign-row.json``: it marks the run complete
-(for resuming) when its status is ``ok``.
+at most the timeout. A scenario the certificate refuses (a ``BoundwalkError``: no gains, a
+tube wider than the foot) is recorded as ``refused``, a child that raises anything else as
+``error``, one that dies (a signal, a segfault) as ``crashed``, one that overruns as
+``timeout`` (killed); none of these stops the other runs. The row is written beside the run as
+``campaign-row.json``: it marks the run complete (for resuming) when its status is ``ok`` or
+``refused``.
 """
 
 from __future__ import annotations
@@ -22,14 +24,16 @@ from typing import Any
 
 import numpy as np
 
+from controller.errors import BoundwalkError
 from scenarios import schema
 
-__all__ = ["INPUT_FILE", "ROW_FILE", "STATUSES", "RunTask", "execute", "failure_row",
+__all__ = ["COMPLETE", "INPUT_FILE", "ROW_FILE", "STATUSES", "RunTask", "execute", "failure_row",
            "read_row", "result_row"]
 
 ROW_FILE = "campaign-row.json"
 INPUT_FILE = "input.toml"  # the scenario the campaign asked for (runner writes scenario.toml)
-STATUSES = ("ok", "error", "timeout", "crashed")
+STATUSES = ("ok", "refused", "error", "timeout", "crashed")
+COMPLETE = ("ok", "refused")  # what a re-run keeps (the others are redone)
 
 
 @dataclass(frozen=True)
@@ -57,7 +61,8 @@ def failure_row(task: RunTask, status: str, error: str, wall_s: float = math.nan
                 "wbc_error_t_s": math.nan, "wbc_budget_m": math.nan,
                 "wbc_error_ratio": math.nan, "steps": 0, "wall_s": wall_s,
                 "cpu_s": math.nan, "real_time_factor": math.nan, "between_violations": math.nan,
-                "between_assumption_violations": math.nan, "between": {}})
+                "between_assumption_violations": math.nan, "between_deviation_max_m": math.nan,
+                "between_deviation_m": math.nan, "between": {}})
     return row
 
 
@@ -107,6 +112,7 @@ def _between(run_dir: Path, resolved) -> dict[str, Any]:
     from scenarios.logcheck import IncompleteLogError
 
     none = {"between_violations": math.nan, "between_assumption_violations": math.nan,
+            "between_deviation_max_m": math.nan, "between_deviation_m": math.nan,
             "between": {}}
     if resolved.plant != "mujoco" or resolved.model == "pdxp":
         return none
@@ -116,6 +122,8 @@ def _between(run_dir: Path, resolved) -> dict[str, Any]:
         return none
     return {"between_violations": sum(v["violations"] for v in result.variables.values()),
             "between_assumption_violations": result.assumption_violations,
+            "between_deviation_max_m": result.deviation_max,
+            "between_deviation_m": result.deviation,
             "between": {k: v["utilisation"] for k, v in result.variables.items()}}
 
 
@@ -145,7 +153,9 @@ def _child(task: RunTask) -> None:
         row = result_row(task, summary, time.perf_counter() - start)
     except Exception as exc:  # recorded as the run's result; the campaign goes on
         message = " ".join(f"{type(exc).__name__}: {exc}".split())
-        row = failure_row(task, "error", message, time.perf_counter() - start)
+        # a scenario the certificate refuses (BoundwalkError) is a result, not a fault
+        status = "refused" if isinstance(exc, BoundwalkError) else "error"
+        row = failure_row(task, status, message, time.perf_counter() - start)
     row["cpu_s"] = time.process_time() - cpu
     _write_row(run_dir, row)
 

@@ -13,6 +13,7 @@ import pyarrow.parquet as pq
 import pytest
 
 import scenarios.runner
+from controller.models import ModelError
 from scenarios.campaign import load_campaign, run_campaign
 from scenarios.campaign.results import rank, summarise
 from scenarios.cli import main as cli
@@ -92,11 +93,13 @@ def test_crashes_errors_and_timeouts_are_recorded_and_redone(tmp_path, monkeypat
             raise RuntimeError("solver exploded")
         if scenario.seed == 4:
             time.sleep(60)
+        if scenario.seed == 5:
+            raise ModelError("gains: no stable gains for this tau")
         return real_run(scenario, out, quiet, budget)
 
     # the pool's workers are forked from this process: they run the patched runner
     monkeypatch.setattr(scenarios.runner, "run", flaky)
-    campaign = load_campaign(lin_campaign(tmp_path, "seed = [1, 2, 3, 4]\n"))
+    campaign = load_campaign(lin_campaign(tmp_path, "seed = [1, 2, 3, 4, 5]\n"))
     out = tmp_path / "out"
     result = run_campaign(campaign, out, workers=2, timeout=8.0, quiet=True)
     by_seed = {r["seed"]: r for r in result.rows}
@@ -104,13 +107,18 @@ def test_crashes_errors_and_timeouts_are_recorded_and_redone(tmp_path, monkeypat
     assert by_seed[2]["status"] == "crashed" and "signal 9" in by_seed[2]["error"]
     assert by_seed[3]["status"] == "error" and "solver exploded" in by_seed[3]["error"]
     assert by_seed[4]["status"] == "timeout"
-    assert result.summary["status"] == {"ok": 1, "error": 1, "timeout": 1, "crashed": 1}
+    # a scenario the certificate refuses is a result (a BoundwalkError), not a fault
+    assert by_seed[5]["status"] == "refused" and "no stable gains" in by_seed[5]["error"]
+    assert result.summary["status"] == {"ok": 1, "refused": 1, "error": 1, "timeout": 1,
+                                        "crashed": 1}
     assert not result.summary["all_passed"]
-    assert [r["seed"] for r in rank(result.rows)][-1] == 1  # the finished run ranks last
+    assert [r["seed"] for r in rank(result.rows)][-2:] == [5, 1]  # the finished runs last
     monkeypatch.setattr(scenarios.runner, "run", real_run)
     again = run_campaign(campaign, out, workers=2, quiet=True)
-    assert again.summary["ran"] == 3 and again.summary["skipped"] == 1
-    assert again.summary["all_passed"]
+    # the ok and the refused runs are complete; the crashed, failed and timed-out ones redone
+    assert again.summary["ran"] == 3 and again.summary["skipped"] == 2
+    assert again.summary["status"]["ok"] == 4 and again.summary["status"]["refused"] == 1
+    assert not again.summary["all_passed"]
 
 
 def test_violations_and_falls_fail_the_campaign(tmp_path):
