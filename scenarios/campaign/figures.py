@@ -40,7 +40,8 @@ def draw_all(rows: list[dict], axes: list[str], out: Path, worst: int = 10) -> l
         ax.axhline(1.0, color="tab:red", lw=1, label="bound")
         ax.set_xticks(range(1, len(data) + 1), [n for n, _ in data], rotation=60)
         ax.set_ylabel("max |error| / bound")
-        ax.set_title(f"utilisation per variable, {len(rows)} runs")
+        ax.set_title(f"utilisation per variable, {max(len(v) for _, v in data)} of "
+                     f"{len(rows)} runs")
         ax.legend()
         written.append(_save(fig, fig_dir / "utilisation.png", plt))
     pairs = [(r["wbc_budget_m"], r["wbc_error_max_m"]) for r in rows
@@ -59,9 +60,10 @@ def draw_all(rows: list[dict], axes: list[str], out: Path, worst: int = 10) -> l
     ranked = [r for r in rows if _finite([r.get("utilisation_max")])]
     ranked = sorted(ranked, key=lambda r: r["utilisation_max"], reverse=True)[:worst]
     if ranked:
-        fig, ax = plt.subplots(figsize=(7.0, 0.45 * len(ranked) + 1.2))
         labels = [f"{r['run_id'][:8]} " + " ".join(f"{a}={r.get(a)}" for a in axes)
                   for r in ranked]
+        text_in = 0.065 * max(len(label) for label in labels)  # 7 pt labels [inch]
+        fig, ax = plt.subplots(figsize=(text_in + 5.0, 0.45 * len(ranked) + 1.2))
         colours = ["tab:red" if not r.get("passed") else "tab:green" for r in ranked]
         ax.barh(range(len(ranked)), [r["utilisation_max"] for r in ranked], color=colours)
         ax.set_yticks(range(len(ranked)), labels, fontsize=7)
@@ -69,12 +71,15 @@ def draw_all(rows: list[dict], axes: list[str], out: Path, worst: int = 10) -> l
         ax.axvline(1.0, color="black", lw=1)
         ax.set_xlabel("largest utilisation of any bound (red: not passed)")
         ax.set_title("worst runs")
-        written.append(_save(fig, fig_dir / "worst_runs.png", plt))
+        fig.subplots_adjust(left=(text_in + 0.2) / (text_in + 5.0), right=0.95,
+                            bottom=0.9 / (0.45 * len(ranked) + 1.2))
+        written.append(_save(fig, fig_dir / "worst_runs.png", plt, tight=False))
     return written
 
 
-def _save(fig, path: Path, plt) -> Path:
-    fig.tight_layout()
+def _save(fig, path: Path, plt, tight: bool = True) -> Path:
+    if tight:
+        fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
