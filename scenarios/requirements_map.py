@@ -19,7 +19,7 @@ from scenarios.requirements import Answer, assess, printed, solve, source, suppo
 from scenarios.runlog.mcap import jsonable
 from scenarios.spec import Scenario, ScenarioError
 
-__all__ = ["PROFILE_FIELD", "feasible_map", "verify", "write_map"]
+__all__ = ["PROFILE_FIELD", "feasible_map", "verification_campaign", "verify", "write_map"]
 
 # the injection profile that drives each source (the delay and tau have none)
 PROFILE_FIELD = {"a": "actuation.profile", "n": "model_error.profile", "c": "estimation.profile",
@@ -81,42 +81,50 @@ def write_map(data: dict, out: Path) -> Path:
     return stem.with_suffix(".json")
 
 
-def _verification_runs(answer: Answer, base: Scenario) -> list[tuple[str, Scenario]]:
+def verification_campaign(answer: Answer, base: Scenario, out: Path):
+    """The verification as a campaign: the scenario at 0.98x the answer (the whole-ms answer
+    itself for the delay and tau), under the solved source's worst-case sequence (seed 1) and
+    random extremes (seeds 2, 3)."""
+    from scenarios.campaign import Campaign
+
     src = answer.source
     value = answer.value if src.whole_ms else 0.98 * answer.value
-    near = with_value(base, src, value)
-    duration = 6.0 if base.walk.enabled else 4.0
-    common = {"duration": duration, "record.rerun": False, "worst_case.target": "pc",
-              "worst_case.axis": "x"}
-    runs = []
-    for profile, seed in (("wcs", 1), ("random-extreme", 2), ("random-extreme", 3)):
-        changes = {**common, "seed": seed}
-        if src.key in PROFILE_FIELD:
-            changes[PROFILE_FIELD[src.key]] = profile
-        elif profile == "wcs":
-            continue  # the delay and tau have no sequence of their own
-        runs.append((f"{src.key}-{profile}-{seed}", schema.override(near, changes)))
-    return runs
+    near = schema.override(with_value(base, src, value), {
+        "duration": 6.0 if base.walk.enabled else 4.0, "record.rerun": False,
+        "worst_case.target": "pc", "worst_case.axis": "x"})
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / f"verify-{src.key}.toml"
+    path.write_text(schema.dumps(near))
+    axes = {"seed": [1, 2, 3]}
+    if src.key in PROFILE_FIELD:
+        axes[PROFILE_FIELD[src.key]] = ["wcs", "random-extreme", "random-extreme"]
+    else:  # the delay and tau have no sequence of their own
+        axes = {"seed": [2, 3]}
+    return Campaign(name=f"verify-{src.key}", base=str(path), axes=axes, combine="zip")
 
 
-def verify(answer: Answer, base: Scenario, out: Path) -> dict:
-    """MuJoCo runs at 0.98x the answer (the whole-ms answer itself for the delay and tau) must
-    pass; at 1.02x (the next whole ms) the certificate must not fit."""
-    from scenarios.runner import run
+def verify(answer: Answer, base: Scenario, out: Path, workers: int | None = None) -> dict:
+    """MuJoCo runs at 0.98x the answer must pass (a campaign on the local pool); at 1.02x (the
+    next whole ms) the certificate must not fit."""
+    from scenarios.campaign import run_campaign
 
-    src, lines, rows = answer.source, [], []
-    for name, sc in _verification_runs(answer, base):
-        summary = run(sc, out / "verify" / name, quiet=True, force=True)  # our own output
-        pc = summary["variables"].get("pc_x", {})
-        rows.append({"run": name, "passed": summary["passed"], "fell": summary["fell"],
-                     "pc_utilisation": pc.get("utilisation"), "log": str(out / "verify" / name)})
-        lines.append(f"  verify {name}: {'passed' if summary['passed'] else 'FAILED'}, "
-                     f"pc_x utilisation {pc.get('utilisation', float('nan')):.3f}"
-                     f"{', FELL' if summary['fell'] else ''}")
+    src = answer.source
+    campaign = verification_campaign(answer, base, out)
+    result = run_campaign(campaign, out / campaign.name, workers=workers, quiet=True,
+                          figures=False)
+    rows, lines = [], []
+    for row in result.rows:  # flat table rows: the axes' values, "utilisation.<var>", ...
+        pc = row.get("utilisation.pc_x", float("nan"))
+        name = "-".join(str(row.get(axis)) for axis in campaign.axes)
+        ok = row.get("status") == "ok" and bool(row.get("passed"))
+        rows.append({"run": name, "passed": ok, "fell": bool(row.get("fell")),
+                     "pc_utilisation": pc, "status": row.get("status")})
+        lines.append(f"  verify {src.key} {name}: {'passed' if ok else 'FAILED'}, pc_x "
+                     f"utilisation {pc:.3f}{', FELL' if row.get('fell') else ''}")
     above = answer.above if src.whole_ms else 1.02 * answer.value
     refused = not assess(with_value(base, src, above)).feasible if above is not None else False
     lines.append(f"  at {printed(src, above)} the certificate "
                  f"{'no longer fits: refused' if refused else 'STILL FITS'}")
     passed = bool(rows) and all(r["passed"] for r in rows) and refused
     return {"passed": passed, "runs": rows, "refused_above": refused, "above": above,
-            "lines": lines}
+            "campaign": str(out / campaign.name), "lines": lines}

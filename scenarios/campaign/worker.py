@@ -149,7 +149,10 @@ def _child(task: RunTask) -> None:
         from scenarios.runner import run
 
         scenario = schema.resolve(tomllib.loads(task.text))
-        summary = run(scenario, run_dir, quiet=True)
+        # the run directory holds only input.toml so far: the finished run replaces it whole
+        # (the runner refuses a non-empty directory otherwise), and input.toml is put back
+        summary = run(scenario, run_dir, quiet=True, force=True)
+        (run_dir / INPUT_FILE).write_text(task.text)
         row = result_row(task, summary, time.perf_counter() - start)
     except Exception as exc:  # recorded as the run's result; the campaign goes on
         message = " ".join(f"{type(exc).__name__}: {exc}".split())
@@ -157,6 +160,9 @@ def _child(task: RunTask) -> None:
         status = "refused" if isinstance(exc, BoundwalkError) else "error"
         row = failure_row(task, status, message, time.perf_counter() - start)
     row["cpu_s"] = time.process_time() - cpu
+    run_dir.mkdir(parents=True, exist_ok=True)
+    if not (run_dir / INPUT_FILE).exists():
+        (run_dir / INPUT_FILE).write_text(task.text)
     _write_row(run_dir, row)
 
 

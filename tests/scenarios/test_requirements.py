@@ -111,4 +111,5 @@ def test_verify_passes_at_098_and_refuses_102(tmp_path, capsys):
                  "--out", str(tmp_path)])
     out = capsys.readouterr().out
     assert code == 0, out
-    assert out.count("verify c-") == 3 and "FAILED" not in out and "no longer fits" in out
+    assert out.count("verify c ") == 3 and "FAILED" not in out and "no longer fits" in out
+    assert out.count("wcs") == 1  # one worst-case run, two random-extreme ones
