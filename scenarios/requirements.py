@@ -193,12 +193,12 @@ def solve(base: Scenario, key: str, rtol: float = 1e-6) -> Answer:
         return assess(with_value(base, src, value), support)
 
     lo_value = 0.0
-    lo, hi = at(lo_value), at(src.hi)
+    lo = at(lo_value)
     if not lo.feasible:
         return Answer(src, None, lo_value, None, lo)
-    if hi.feasible:
-        return Answer(src, src.hi, None, hi, None)
-    a, b = lo_value, src.hi
+    a, lo, b, hi = _bracket(at, src, lo)
+    if hi is None:  # the schema's maximum still fits
+        return Answer(src, src.hi, None, lo, None)
     while b - a > (1e-3 if src.whole_ms else rtol * b):
         mid = 0.5 * (a + b)
         if src.whole_ms:
@@ -211,6 +211,20 @@ def solve(base: Scenario, key: str, rtol: float = 1e-6) -> Answer:
         else:
             b, hi = mid, m
     return Answer(src, a, b, lo, hi)
+
+
+def _bracket(at, src: Source, lo: Assessment) -> tuple:
+    """(a, its assessment, b, its assessment): a fits, b does not, found by doubling from a
+    small value (small values are cheap to assess, the delay's especially); the second
+    assessment is None when the schema's maximum still fits."""
+    a, b = 0.0, 1e-3 if src.whole_ms else src.hi / 1024.0
+    while b < src.hi:
+        m = at(b)
+        if not m.feasible:
+            return a, lo, b, m
+        a, lo, b = b, m, 2.0 * b
+    m = at(src.hi)
+    return (src.hi, m, src.hi, None) if m.feasible else (a, lo, src.hi, m)
 
 
 def tau_candidates(base: Scenario) -> list[float]:
