@@ -141,3 +141,30 @@ def soles_only(robot) -> bool:
     """True if every floor contact of the last forward pass is a sole box."""
     soles = set(robot.mj_sole_geoms.values())
     return all(g in soles for g, _, _ in contact_forces(robot))
+
+
+def sole_normal_forces(robot) -> dict[str, float]:
+    """Normal force N the floor exerts on each sole box in the last forward pass, by side.
+
+    With elliptic cones (robots/ sets them) a contact's normal force is its first efc_force row;
+    other cone types go through mj_contactForce.
+    """
+    m, d = robot.mj_model, robot.mj_data
+    out = dict.fromkeys(robot.mj_sole_geoms, 0.0)
+    n = d.ncon
+    if n == 0:
+        return out
+    con = d.contact
+    geoms = con.geom[:n]
+    if m.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC:
+        fn = d.efc_force[con.efc_address[:n]]
+    else:
+        f6 = np.zeros(6)
+        fn = np.empty(n)
+        for i in range(n):
+            mujoco.mj_contactForce(m, d, i, f6)
+            fn[i] = f6[0]
+    for side, g in robot.mj_sole_geoms.items():
+        hit = (geoms[:, 0] == g) | (geoms[:, 1] == g)
+        out[side] = float(fn[hit].sum())
+    return out

@@ -1,7 +1,10 @@
 """Swing-foot trajectory between two footholds: quintic horizontally, bell-shaped vertically.
 
-Position, velocity and acceleration are all zero-rate at lift-off and touchdown, so the foot
-leaves and meets the ground without impact (the contact QP sees no jump in the swing task).
+Position, velocity and acceleration are all zero at lift-off. With the default landing
+(``land_speed = 0``) they are zero at touch-down too; a soft landing (``land_speed`` v > 0,
+``press`` d > 0) instead ends the swing d below the floor, moving down at v, and continues down at
+v after the swing's end: the sole meets the floor at a few cm/s about d / v before the scheduled
+touch-down, wherever the floor really is, so contact can be detected from the contact itself.
 """
 
 from __future__ import annotations
@@ -37,21 +40,45 @@ def _bell(tau: float) -> tuple[float, float, float]:
 
 
 def swing_trajectory(start: np.ndarray, end: np.ndarray, t: float, duration: float,
-                     apex: float = 0.05) -> SwingSample:
+                     apex: float = 0.05, land_speed: float = 0.0,
+                     press: float = 0.0, xy_fraction: float = 1.0) -> SwingSample:
     """Sole position/velocity/acceleration at time t (s) of a swing from `start` to `end` (3,) m.
 
     Horizontally and in the start-to-end height change: quintic s(t/T). Vertically on top: a
     bell apex * 64 tau^3 (1 - tau)^3, apex height `apex` m at mid-swing. Velocity and
     acceleration are zero at t = 0 and t = T; t outside [0, T] is clamped (the foot rests).
+
+    xy_fraction < 1: the horizontal quintic ends at xy_fraction T (the sole then only descends,
+    so that it meets the floor with no horizontal speed left to be stopped by friction).
+
+    Soft landing: the height gets -press s(t/T) - land_speed T (t/T)^3 (t/T - 1) (zero rate at
+    t = 0; at t = T the sole is `press` m below `end` moving down at `land_speed` m/s), and for
+    t > T it keeps descending at land_speed (the caller stops the swing at touch-down).
     """
     start, end = np.asarray(start, float), np.asarray(end, float)
+    late = max(t - duration, 0.0)
     tau = min(max(t / duration, 0.0), 1.0)
     s, ds, dds = _quintic(tau)
     b, db, ddb = _bell(tau)
     up = np.array([0.0, 0.0, apex])
     delta = end - start
-    return SwingSample(
-        position=start + s * delta + b * up,
-        velocity=(ds * delta + db * up) / duration,
-        acceleration=(dds * delta + ddb * up) / duration**2,
-    )
+    pos = start + s * delta + b * up
+    vel = (ds * delta + db * up) / duration
+    acc = (dds * delta + ddb * up) / duration**2
+    if xy_fraction < 1.0:  # the horizontal quintic over the first xy_fraction of the swing
+        T_xy = xy_fraction * duration
+        sx, dsx, ddsx = _quintic(min(max(t / T_xy, 0.0), 1.0))
+        pos[:2] = start[:2] + sx * delta[:2]
+        vel[:2] = dsx * delta[:2] / T_xy
+        acc[:2] = ddsx * delta[:2] / T_xy**2
+    if land_speed > 0.0 or press > 0.0:
+        v, T = land_speed, duration
+        if late > 0.0:  # past the swing's end: straight down at land_speed
+            pos[2] -= press + v * late
+            vel[:] = (0.0, 0.0, -v)
+            acc[:] = 0.0
+        else:
+            pos[2] -= press * s + v * T * tau**3 * (tau - 1.0)
+            vel[2] -= press * ds / T + v * (4.0 * tau**3 - 3.0 * tau**2)
+            acc[2] -= press * dds / T**2 + v * (12.0 * tau**2 - 6.0 * tau) / T
+    return SwingSample(position=pos, velocity=vel, acceleration=acc)

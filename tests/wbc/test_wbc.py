@@ -296,3 +296,45 @@ def test_compiled_build_matches_the_numpy_build(talos):
             np.testing.assert_array_equal(np.isfinite(a), finite)
             scale = max(float(np.abs(b[finite]).max(initial=0.0)), 1.0)
             np.testing.assert_allclose(a[finite], b[finite], rtol=0, atol=1e-12 * scale)
+
+
+def test_soft_landing_swing_meets_the_floor_moving_down_and_keeps_going():
+    p0, p1, T, v, d = np.zeros(3), np.array([0.3, 0.05, 0.0]), 0.8, 0.02, 0.0005
+    h = 1e-6
+    for t in np.linspace(0.0, T - 1e-3, 17):  # velocity and acceleration are the derivatives
+        s, sp, sm = (wbc.swing_trajectory(p0, p1, t + e, T, land_speed=v, press=d)
+                     for e in (0.0, h, -h))
+        np.testing.assert_allclose((sp.position - sm.position) / (2 * h), s.velocity, atol=1e-6)
+        np.testing.assert_allclose((sp.velocity - sm.velocity) / (2 * h), s.acceleration,
+                                   atol=1e-4)
+    start = wbc.swing_trajectory(p0, p1, 0.0, T, land_speed=v, press=d)
+    np.testing.assert_allclose(start.velocity, 0.0, atol=1e-12)
+    end = wbc.swing_trajectory(p0, p1, T, T, land_speed=v, press=d)
+    np.testing.assert_allclose(end.position, p1 - [0.0, 0.0, d], atol=1e-12)
+    np.testing.assert_allclose(end.velocity, [0.0, 0.0, -v], atol=1e-12)
+    late = wbc.swing_trajectory(p0, p1, T + 0.1, T, land_speed=v, press=d)
+    np.testing.assert_allclose(late.position, p1 - [0.0, 0.0, d + 0.1 * v], atol=1e-12)
+    # the floor (z = 0) is crossed about d / v before T, at close to the landing speed
+    ts = np.linspace(0.9 * T, T, 2001)
+    z = np.array([wbc.swing_trajectory(p0, p1, t, T, land_speed=v, press=d).position[2]
+                  for t in ts])
+    t_cross = ts[np.argmax(z < 0.0)]
+    assert abs((T - t_cross) - d / v) < 0.01
+    vz = wbc.swing_trajectory(p0, p1, t_cross, T, land_speed=v, press=d).velocity[2]
+    assert -1.3 * v < vz < -0.7 * v
+
+
+def test_swing_with_early_horizontal_end_descends_vertically():
+    p0, p1, T = np.zeros(3), np.array([0.3, 0.05, 0.0]), 0.8
+    for t in np.linspace(0.85 * T, T, 7):  # past 0.85 T: only the height moves
+        s = wbc.swing_trajectory(p0, p1, t, T, xy_fraction=0.85)
+        np.testing.assert_allclose(s.position[:2], p1[:2], atol=1e-12)
+        np.testing.assert_allclose(s.velocity[:2], 0.0, atol=1e-12)
+    h = 1e-6
+    for t in np.linspace(0.01, T - 0.01, 13):
+        s, sp, sm = (wbc.swing_trajectory(p0, p1, t + e, T, xy_fraction=0.85) for e in (0, h, -h))
+        np.testing.assert_allclose((sp.position - sm.position) / (2 * h), s.velocity, atol=1e-6)
+        np.testing.assert_allclose((sp.velocity - sm.velocity) / (2 * h), s.acceleration,
+                                   atol=1e-3)
+    mid = wbc.swing_trajectory(p0, p1, 0.425 * T, T, xy_fraction=0.85)
+    np.testing.assert_allclose(mid.position[:2], 0.5 * p1[:2], atol=1e-12)
