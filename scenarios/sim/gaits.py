@@ -23,9 +23,41 @@ from controller.walking import (
 )
 from scenarios.spec import WalkSpec
 from wbc import SwingTarget, swing_trajectory
+from wbc.measure import sole_normal_forces
 
 SIDES = FEET  # the soles, in the order every table of ours uses
 
+
+def other(side: str) -> str:
+    """The other sole."""
+    return SIDES[1 - SIDES.index(side)]
+
+
+# Contact events (walking). Touch-down: a touch-down is the swing sole's normal force above
+# TOUCH_N once past half its swing (MuJoCo's contacts of the last step, not the clock), and the WBC
+# switches to double support at the next step; the new sole's force cap then ramps from TOUCH_N to
+# the weight over LOAD_S, so that the load does not jump onto a sole that has just met the floor
+# (TALOS, walk at 0.2 m/s, tau 5 ms: 57 -> 12 mm instantaneous, 12 -> 2 mm zoh). A sole that has
+# not touched by the schedule keeps going down at LATE_SPEED, and is taken as landed LATE_MAX
+# after the schedule. The swing's horizontal motion ends at XY_FRACTION of it, so that the sole
+# descends its last centimetres vertically and meets the floor with no horizontal speed for
+# friction to stop (walk, 5 s: zoh 2.69 mm with XY_FRACTION 1, 1.13 mm with 0.85).
+# The swing ends at rest on the floor (LAND_SPEED = LAND_PRESS = 0). A soft landing at
+# LAND_SPEED 0.01-0.05 m/s, LAND_PRESS 0.3-1 mm (wbc.swing_trajectory) was measured worse on
+# TALOS at 0.2 m/s: the leg meets the stiff floor with 125-355 N in one step, and the zoh error of
+# that tick rises (walk, 5 s: 2.25 mm before, 3.5-4.3 mm with it, 2.69 mm without).
+# Lift-off stays on the clock: unloading the trailing sole first (its cap ramped to 10 N over the
+# last 10-50 ms of the double support) while the MPC holds the cCoP midway between the feet, or
+# with the MPC's cCoP in the new foot over the double support, was measured worse (zoh near
+# lift-offs 0.62 -> 1.2-2 mm at tau 10 ms, 2.9 -> 4.9 mm at 2 ms): the WBC then realises the
+# cCoP away from the true CoP through angular momentum (branch contact-events-liftoff-experiment).
+LAND_SPEED = 0.0  # m/s
+LAND_PRESS = 0.0  # m
+TOUCH_N = 5.0  # N
+LATE_MAX = 0.05  # s
+LOAD_S = 0.02  # s
+LATE_SPEED = 0.01  # m/s
+XY_FRACTION = 0.85  # the swing's horizontal motion ends at this fraction of it
 
 @dataclass
 class Contact:
@@ -33,6 +65,7 @@ class Contact:
 
     stance: tuple[str, ...] = SIDES
     swing: dict[str, SwingTarget] = field(default_factory=dict)
+    fz_max: dict[str, float] = field(default_factory=dict)
 
 
 def sole_centre(robot, side: str) -> np.ndarray:
@@ -126,6 +159,15 @@ class WalkingGait:
         self.plan = None
         self.lift_off: dict[str, np.ndarray] = {}
         self.lifts = 0  # swings started
+        self.swinging: str | None = None  # the sole of the current (or last) swing
+        self.landed: dict[str, float] = {}  # its touch-down time, once detected
+        self.t_land = 0.0  # its scheduled touch-down [s]
+        self.t_lift = 0.0  # its lift-off [s]
+        self.target = np.zeros(3)  # its sole-frame target
+        self.events: list[dict] = []  # touch-downs and lift-offs not yet logged
+        self.swing_force_max = 0.0  # N on a sole the WBC modelled as swing, since last logged
+        self.modelled_swing: str | None = None  # the sole modelled as swing at the last step
+        self.weight = float(robot.mass * np.linalg.norm(robot.mj_model.opt.gravity))
 
     def replan(self, t: float, x_est: np.ndarray, robot) -> None:
         """Solve the MPC at an MPC sample time from the estimated state (2, n)."""
@@ -138,22 +180,69 @@ class WalkingGait:
         return self.plan.reference_at(t)
 
     def contact_at(self, t: float, robot) -> Contact:
+        """The contact state handed to the WBC at step t: the schedule's, except that a swing
+        sole joins the stance when it touches the floor (early or late), see TOUCH_N."""
         state = self.mpc.schedule.contact_at(t)
-        if state.swing is None:
-            self.lift_off.clear()
-            return Contact(tuple(state.stance))
+        forces = sole_normal_forces(robot)  # of the last step, whose WBC mode modelled_swing was
+        if self.modelled_swing is not None:
+            self.swing_force_max = max(self.swing_force_max, forces[self.modelled_swing])
+        self.modelled_swing = None
         side = state.swing
+        if side is None and self.swinging is not None and self.swinging not in self.landed:
+            side = self.swinging  # the schedule is in double support, the sole is not down yet
+            if forces[side] > TOUCH_N or t - self.t_land >= LATE_MAX:
+                self._land(side, t, forces[side])
+                return Contact(SIDES, fz_max=self._caps(t))
+            return self._swing(side, t, (other(side),))
+        if side is None:
+            self.lift_off.clear()
+            self.swinging = None
+            return Contact(tuple(state.stance), fz_max=self._caps(t))
         if side not in self.lift_off:
+            self.t_lift = state.phase.t_begin
             mujoco.mj_kinematics(robot.mj_model, robot.mj_data)
             self.lift_off[side] = robot.mj_data.site_xpos[robot.mj_sole_sites[side]].copy()
             self.lifts += 1
+            self.swinging, self.landed = side, {}
+            self.t_land = state.phase.t_end
+            self.events.append({"event": "lift_off", "side": side, "t": t, "fz": forces[side]})
             if self.lifts > self.max_steps:
                 self.mpc.stop(t)
-        target = np.array([*state.swing_target, 0.0]) - self.offset[side]
-        duration = self.config.t_single
-        smp = swing_trajectory(self.lift_off[side], target, state.swing_phase * duration, duration)
-        return Contact(tuple(state.stance),
-                       {side: SwingTarget(smp.position, smp.velocity, smp.acceleration)})
+        if side in self.landed:
+            return Contact(SIDES, fz_max=self._caps(t))
+        if state.swing_phase >= 0.5 and forces[side] > TOUCH_N:
+            self._land(side, t, forces[side])
+            return Contact(SIDES, fz_max=self._caps(t))
+        self.target = np.array([*state.swing_target, 0.0]) - self.offset[side]
+        return self._swing(side, t, tuple(state.stance))
+
+    def _swing(self, side: str, t: float, stance: tuple) -> Contact:
+        """Single support on `stance` with `side` on its swing trajectory (from its lift-off
+        t_lift to the scheduled touch-down, then down at LATE_SPEED until contact)."""
+        self.modelled_swing = side
+        T = self.config.t_single
+        smp = swing_trajectory(self.lift_off[side], self.target, t - self.t_lift, T,
+                               land_speed=LAND_SPEED, press=LAND_PRESS, xy_fraction=XY_FRACTION)
+        pos, vel = smp.position, smp.velocity
+        late = t - self.t_lift - T
+        if late > 0.0 and LAND_SPEED == 0.0:  # a late touch-down: go down slowly until contact
+            pos[2] -= LATE_SPEED * late
+            vel[2] = -LATE_SPEED
+        return Contact(stance, {side: SwingTarget(pos, vel, smp.acceleration)})
+
+    def _land(self, side: str, t: float, fz: float) -> None:
+        self.landed[side] = t
+        self.events.append({"event": "touch_down", "side": side, "t": t, "fz": fz,
+                            "t_schedule": self.t_land, "time_error": t - self.t_land})
+
+    def _caps(self, t: float) -> dict[str, float]:
+        """Normal-force caps N: a sole that touched down LOAD_S ago or less is loaded from
+        TOUCH_N up to the weight over LOAD_S."""
+        caps = {}
+        for side, t_down in self.landed.items():
+            if t - t_down < LOAD_S:
+                caps[side] = TOUCH_N + (t - t_down) / LOAD_S * self.weight
+        return caps
 
     def stop(self, t: float) -> None:
         self.mpc.stop(t)

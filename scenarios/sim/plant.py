@@ -276,7 +276,8 @@ def _steps(sim: MujocoRun, stats: _Stats, wbc_log: WbcLog, n_steps: int, stop_at
         contact = sim.gait.contact_at(t, robot)
         p_wbc = _force_loop(sim, p_cmd)
         t0 = time.perf_counter()
-        out = sim.wbc.step(WBCCommand(p_c_cmd=p_wbc, stance=contact.stance, swing=contact.swing))
+        out = sim.wbc.step(WBCCommand(p_c_cmd=p_wbc, stance=contact.stance, swing=contact.swing,
+                                      fz_max=contact.fz_max))
         data.ctrl[:] = out.tau
         t1 = time.perf_counter()
         mujoco.mj_step(model, data)
@@ -292,12 +293,27 @@ def _steps(sim: MujocoRun, stats: _Stats, wbc_log: WbcLog, n_steps: int, stop_at
         wbc_log.add(stats.sim_time, out, p_cmd, n_now, sim.pc_last, contact.stance)
         if (k + 1) % sim.tau_ticks == 0:
             wbc_log.flush(sim.mcap)
+            _log_contact(sim, stats.sim_time)
         stats.record(k, out.qp_solve_us, 1e6 * (t1 - t0), 1e6 * (t2 - t1),
                      1e6 * (time.perf_counter() - t3), cop_err)
         sim.progress.update(stats.sim_time)
         if (k + 1) % FALL_CHECK_EVERY == 0 and sim.fell():
             stats.fell = True
             break
+
+
+def _log_contact(sim: MujocoRun, t: float) -> None:
+    """/contact: the gait's touch-downs (with their time error) and lift-offs since the last
+    message, and the largest normal force N found on a sole the WBC modelled as swing."""
+    gait = sim.gait
+    if not gait.walking or not (gait.events or gait.swing_force_max):
+        return
+    sim.mcap.write("/contact", t, {
+        "t": t, "touch_downs": [e for e in gait.events if e["event"] == "touch_down"],
+        "lift_offs": [e for e in gait.events if e["event"] == "lift_off"],
+        "swing_force_max": gait.swing_force_max}, raw=True)
+    gait.events.clear()
+    gait.swing_force_max = 0.0
 
 
 def _force_loop(sim: MujocoRun, p_cmd: np.ndarray) -> np.ndarray:

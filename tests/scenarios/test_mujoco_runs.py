@@ -130,3 +130,22 @@ def test_g1_stands_through_the_same_harness(tmp_path):
 def test_view_without_a_recording_is_refused(tmp_path, capsys):
     assert cli(["view", str(tmp_path)]) == 2
     assert "no recording" in capsys.readouterr().err
+
+
+def test_touch_down_is_detected_from_the_contact_and_no_swing_sole_carries_load(tmp_path):
+    """Two steps: each touch-down is the contact's, within a few ms of the schedule (the swing
+    ends at rest on the floor), and a sole the WBC modelled as swing never carried more than one
+    step's growth of the detection threshold."""
+    from scenarios.sim import gaits
+
+    out = tmp_path / "walk"
+    summary = run(short("walk", 2.4, **{"record.rerun": False}), out, quiet=True)
+    assert not summary["fell"]
+    msgs, _ = read_mcap(out / "data.mcap", ["/contact"])
+    downs = [e for m in msgs["/contact"] for e in m["touch_downs"]]
+    assert len(downs) == 2
+    for e in downs:
+        assert e["fz"] > gaits.TOUCH_N  # detected from the force, not the clock
+        assert -0.03 < e["time_error"] < gaits.LATE_MAX
+    # the lifting sole's first swing step included: what the WBC did not model stays small
+    assert max(m["swing_force_max"] for m in msgs["/contact"]) < 60.0
