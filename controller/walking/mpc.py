@@ -95,6 +95,9 @@ __all__ = [
 ]
 
 
+STOP_LATE = 0.4  # a stop past this single-support progress (or in double support) steps once more
+
+
 class RobustWalkingMPC(QPAssembly):
     """The robust walking MPC of thesis ch. 6, both horizontal axes.
 
@@ -199,14 +202,22 @@ class RobustWalkingMPC(QPAssembly):
     def stop(self, t: float) -> None:
         """Emergency stop at ``t`` [s]: v_cmd = 0, the step in progress (if any) is finished, then
         no more steps; the terminal constraint keeps every plan capturable, so the MPC brings the
-        robot to rest in the final double support."""
+        robot to rest in the final double support.
+
+        A stop late in a step (single-support progress >= STOP_LATE, or in double support)
+        takes one more step: the DCM, carried forward by the walk, can no longer come to rest
+        between feet a whole step apart (measured on TALOS at 0.2 m/s: the MPC is infeasible and
+        the robot falls from 0.6 of the single support on), but the next step can land beside the
+        other foot (v_cmd = 0), where it can."""
         self.stopped = True
         self.v_cmd = np.zeros(2)
         ph = self.timing.phase_at(t)
         if ph.kind == "stand":
             self.timing.t_start = math.inf
-        elif ph.kind in ("single", "double"):
+        elif ph.kind == "single" and ph.s < STOP_LATE:
             self.timing.stop_step = ph.step
+        elif ph.kind in ("single", "double"):
+            self.timing.stop_step = ph.step + 1
 
 
     # ---------------------------------------------------------------- solve

@@ -197,9 +197,9 @@ def test_emergency_stop_brings_robot_to_rest():
     t, x, x_ref = log["t"], log["x"], log["x_ref"]
     assert np.all(log["u"] >= log["lo"] - 1e-12) and np.all(log["u"] <= log["hi"] + 1e-12)
     late = t >= t_stop + settle
-    # no more steps after the one in progress
+    # no more steps after the one in progress (and one more when stopped late in it)
     k_stop = mpc.timing.stop_step
-    assert k_stop is not None and mpc.timing.t_land(k_stop + 1) <= t_stop + WALK.t_step + 1e-9
+    assert k_stop is not None and mpc.timing.t_land(k_stop + 1) <= t_stop + 2 * WALK.t_step + 1e-9
     assert all(f.index <= k_stop + 1 for p in log["plans"][-3:] for f in p.footsteps)
     # reference at rest, real robot within its error bounds of it, DCM inside the support
     assert np.abs(x_ref[late, :, 1]).max() < 0.01
@@ -494,3 +494,5 @@ def test_instant_supports_connect_across_phases():
     np.testing.assert_allclose(0.5 * (lo + hi), sch.positions[0])
     lo, hi = sch.instant_support_box(t_ds + WALK.t_double, left=True)  # end: the new foot
     np.testing.assert_allclose(0.5 * (lo + hi), sch.positions[1])
+
+
