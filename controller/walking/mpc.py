@@ -141,6 +141,7 @@ class RobustWalkingMPC(QPAssembly):
         self._check_tightening()
         self.v_cmd = np.asarray(config.v_cmd, dtype=float)
         self.stopped = False
+        self._freeze_step: int | None = None  # a step whose landing a late stop keeps
         self._init_schedule(initial_feet)
         self._build_layout()
         self._tol = max(config.solver_margin, diagnose.VIOL_TOL * 1e-3)
@@ -208,7 +209,8 @@ class RobustWalkingMPC(QPAssembly):
         takes one more step: the DCM, carried forward by the walk, can no longer come to rest
         between feet a whole step apart (measured on TALOS at 0.2 m/s: the MPC is infeasible and
         the robot falls from 0.6 of the single support on), but the next step can land beside the
-        other foot (v_cmd = 0), where it can."""
+        other foot (v_cmd = 0), where it can. The foot in the air then lands where planned: moving
+        its target mid-swing jumps the swing reference and slams the sole into the floor."""
         self.stopped = True
         self.v_cmd = np.zeros(2)
         ph = self.timing.phase_at(t)
@@ -218,6 +220,8 @@ class RobustWalkingMPC(QPAssembly):
             self.timing.stop_step = ph.step
         elif ph.kind in ("single", "double"):
             self.timing.stop_step = ph.step + 1
+            if ph.kind == "single":  # the foot in the air lands where planned (no target jump)
+                self._freeze_step = ph.step
 
 
     # ---------------------------------------------------------------- solve
@@ -298,7 +302,8 @@ class RobustWalkingMPC(QPAssembly):
         b = ph.base
         if (
             ph.kind == "single"
-            and ph.t_end - t <= self.config.freeze_before_landing + 1e-9
+            and (ph.t_end - t <= self.config.freeze_before_landing + 1e-9
+                 or ph.step == self._freeze_step)
             and self.plan is not None
             and (b + 1) in self._planned
         ):

@@ -24,3 +24,7 @@ def test_emergency_stop_at_any_phase_comes_to_rest_with_at_most_one_more_step(ph
     assert np.all(xi >= log["lo"][late]) and np.all(xi <= log["hi"][late])
     assert np.abs(x[late, :, 1]).max() < 0.01 + np.abs(TIGHT.z_vertices[:, 1]).max()
     assert mpc.schedule.contact_at(t[-1]).stance == ("left", "right")
+    if STOP_LATE <= phase < 1.0:  # the foot in the air when stopped late lands where planned
+        before = [p for p in log["plans"] if p.t0 < t_stop]
+        planned = next(f.position for f in before[-1].footsteps if f.index == 2)
+        np.testing.assert_allclose(mpc.schedule.positions[2], planned, atol=1e-9)
