@@ -199,12 +199,9 @@ def solve(base: Scenario, key: str, rtol: float = 1e-6) -> Answer:
     a, lo, b, hi = _bracket(at, src, lo)
     if hi is None:  # the schema's maximum still fits
         return Answer(src, src.hi, None, lo, None)
-    while b - a > (1e-3 if src.whole_ms else rtol * b):
-        mid = 0.5 * (a + b)
-        if src.whole_ms:
-            mid = round(mid * 1e3) / 1e3
-            if mid in (a, b):
-                mid = a + 1e-3
+    while (round(1e3 * (b - a)) > 1) if src.whole_ms else (b - a > rtol * b):
+        # whole milliseconds are bisected as integers: a float gap of 1 ms never closes
+        mid = round(500.0 * (a + b)) / 1e3 if src.whole_ms else 0.5 * (a + b)
         m = at(mid)
         if m.feasible:
             a, lo = mid, m

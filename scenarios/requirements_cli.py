@@ -10,18 +10,19 @@ from pathlib import Path
 
 import robots
 from scenarios import catalog, schema
+from scenarios.exits import EPILOG as EXIT_CODES
 from scenarios.requirements import SOURCES, describe, solve, source
 from scenarios.spec import Scenario, ScenarioError
 
 __all__ = ["add_commands", "base_scenario", "parse_fix"]
 
 UNITS = {"mm": 1e-3, "mm/s": 1e-3, "ms": 1e-3, "m": 1.0, "m/s": 1.0, "s": 1.0}
-EPILOG = """\
+EPILOG = f"""\
 sources: a (actuation a^), n (model error n^), c, cdot, xi, pc (estimation of each state
 component), delay, tau. Values take a unit: 4mm, 20ms, 2mm/s, 0.004 (SI).
 
-exit codes: 0 answered (and verified with --verify), 1 a verification run failed,
-2 bad input or no feasible value.
+{EXIT_CODES}; here 0 means answered (and verified with --verify), 1 a verification run failed,
+2 also no feasible value.
 
 example: boundwalk requirements --robot talos --solve c --fix a=4mm --walk 0.2
 """

@@ -13,6 +13,7 @@ dependencies of pyproject.toml.
 from __future__ import annotations
 
 import os
+import signal
 import time
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -68,6 +69,8 @@ def run_ray(tasks: list[RunTask], workers: int | None, address: str | None,
     when Ray was ready (time.perf_counter, after ``ray.init``)."""
     import ray
 
+    # ray.init installs its own SIGTERM handler (SystemExit) in this process: put ours back after
+    previous = signal.getsignal(signal.SIGTERM)
     if address:
         ray.init(address=address, log_to_driver=False, logging_level="warning", runtime_env={
             "py_modules": [str(ROOT / p) for p in PACKAGES],
@@ -92,4 +95,5 @@ def run_ray(tasks: list[RunTask], workers: int | None, address: str | None,
             on_done(row)
     finally:
         ray.shutdown()  # a local Ray stops; from a cluster, the driver disconnects
+        signal.signal(signal.SIGTERM, previous)
     return ready

@@ -62,6 +62,26 @@ SCHEMAS: dict[str, dict[str, Any]] = {
         "n": _arr("model error n^ applied [m]", XY),
         "pc_realised": _arr("realised cCoP [m]", XY),
         "stance": _arr("feet in contact", {"type": "array", "items": {"type": "string"}}),
+        "x": _arr("true state of both axes at the step's start, model coordinates "
+                  "[m, m/s] (the 1 ms check between samples, scenarios.between)",
+                  _arr("one axis", {"type": "number"})),
+    }, optional=("x",)),
+    "/contact": _obj("walking's contact events since the last message", {
+        "t": _num("simulated time [s]"),
+        "touch_downs": _arr("soles detected landing from their contact force", _obj(
+            "one touch-down", {
+                "event": {"type": "string", "description": "touch_down"},
+                "side": {"type": "string", "description": "left or right"},
+                "t": _num("detection time [s]"),
+                "fz": _num("the sole's normal force at detection [N]"),
+                "t_schedule": _num("the schedule's touch-down time [s]"),
+                "time_error": _num("detection minus schedule [s]; < 0: early")})),
+        "lift_offs": _arr("soles leaving the floor", _obj("one lift-off", {
+            "event": {"type": "string", "description": "lift_off"},
+            "side": {"type": "string", "description": "left or right"},
+            "t": _num("lift-off time [s]"),
+            "fz": _num("the sole's normal force as it lifts [N]")})),
+        "swing_force_max": _num("largest normal force on a sole the WBC modelled as swing [N]"),
     }),
     "/mpc": _obj("one re-plan of the walking MPC", {
         "status": {"type": "string", "description": "QP status"},
