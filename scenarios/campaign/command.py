@@ -9,6 +9,8 @@ import argparse
 import math
 import sys
 
+from scenarios.exits import EPILOG
+
 __all__ = ["add_commands", "cmd_sweep"]
 
 
@@ -22,7 +24,10 @@ def _positive_int(text: str) -> int:
 def add_commands(sub) -> None:
     """Register ``sweep`` on an argparse subparsers object."""
     p = sub.add_parser("sweep", help="run a campaign of scenarios (a campaign TOML, or a "
-                                     "scenario with --set axes)")
+                                     "scenario with --set axes)",
+                       epilog=f"{EPILOG}; for a campaign 1 means any run failed or fell, 2 "
+                              "also a bad campaign file. Example: boundwalk sweep stand --set "
+                              "seed=1,2,3 --set duration=1.0 --workers 2")
     p.add_argument("spec", help="campaign file (TOML with `base`), or a scenario name or file")
     p.add_argument("--set", action="append", default=[], metavar="KEY=V1,V2",
                    help="an axis: KEY=V1,V2,... or KEY=START:STOP:STEP (dotted keys; repeatable;"

@@ -64,7 +64,7 @@ SCHEMAS: dict[str, dict[str, Any]] = {
         "stance": _arr("feet in contact", {"type": "array", "items": {"type": "string"}}),
         "x": _arr("true state of both axes at the step's start, model coordinates "
                   "[m, m/s] (the 1 ms check between samples, scenarios.between)",
-                  _arr("one axis", {"type": "number"})),
+                  _arr("one step: x, y", _arr("one axis's state", {"type": "number"}))),
     }, optional=("x",)),
     "/contact": _obj("walking's contact events since the last message", {
         "t": _num("simulated time [s]"),
