@@ -123,6 +123,8 @@ def test_sigint_stops_at_a_tick_and_the_log_says_interrupted(tmp_path, monkeypat
 
     monkeypatch.setattr(runner, "_linear_tick", interrupting)
     out = tmp_path / "int"
+    # what the process had before the run (a background job of a script inherits SIG_IGN)
+    handler_before = signal.getsignal(signal.SIGINT)
     assert cli(["run", str(lip_file(tmp_path, 5.0)), "--out", str(out), "--quiet"]) == 130
     err = capsys.readouterr().err
     assert "interrupted after 121 feedback ticks" in err and err.count("\n") == 1
@@ -140,7 +142,7 @@ def test_sigint_stops_at_a_tick_and_the_log_says_interrupted(tmp_path, monkeypat
     printed = capsys.readouterr()
     assert "the run was interrupted after 121 of 500 ticks" in printed.err
     assert "check: INCOMPLETE" in printed.out
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
+    assert signal.getsignal(signal.SIGINT) is handler_before  # restored
 
 
 def test_sigterm_of_a_cli_run_exits_130_with_the_log_closed(tmp_path):
