@@ -94,6 +94,8 @@ def _print_report(rep: dict, as_json: bool) -> None:
     for key, bound in rep["bounds"].items():
         print(f"{key:<9}{rep['ratios'][key]:>12.6f}{bound:>14.6g}")
     print(f"vertices of Z: {len(rep['vertices'])}")
+    print("ratio: bound / u_peak (r_l of eq. 4.21; the cCoP row's includes the 1 of eq. 4.8); "
+          "bound in m (cdot in m/s)")
 
 
 def cmd_bounds(args: argparse.Namespace) -> int:
