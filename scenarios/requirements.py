@@ -18,7 +18,6 @@ bisection finds its end to a relative ``rtol``; the delay and tau are whole mill
 from __future__ import annotations
 
 import functools
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -79,18 +78,13 @@ class Support:
 def support_of(robot_name: str) -> Support:
     """The robot's support at its standing posture (MuJoCo, once per robot)."""
     import robots
-    from scenarios.sim.gaits import SIDES, sole_centre
+    from scenarios.sim.gaits import support_box
     from wbc.measure import true_com
 
     robot = robots.load(robot_name)
     robot.reset()
     c, _ = true_com(robot)
-    corners = []
-    for side in SIDES:
-        centre = sole_centre(robot, side)[:2]
-        half = np.asarray(robot.sole_rectangles[side].half_size)
-        corners += [centre - half, centre + half]
-    lo, hi = np.min(corners, axis=0), np.max(corners, axis=0)
+    lo, hi = support_box(robot)
     margin = np.minimum(c[:2] - lo, hi - c[:2])
     hx, hy = robot.sole_rectangles["left"].half_size
     return Support(robot_name, (float(margin[0]), float(margin[1])), (2.0 * hx, 2.0 * hy))
@@ -192,10 +186,9 @@ def solve(base: Scenario, key: str, rtol: float = 1e-6) -> Answer:
     def at(value: float) -> Assessment:
         return assess(with_value(base, src, value), support)
 
-    lo_value = 0.0
-    lo = at(lo_value)
+    lo = at(0.0)
     if not lo.feasible:
-        return Answer(src, None, lo_value, None, lo)
+        return Answer(src, None, 0.0, None, lo)
     a, lo, b, hi = _bracket(at, src, lo)
     if hi is None:  # the schema's maximum still fits
         return Answer(src, src.hi, None, lo, None)
@@ -278,10 +271,3 @@ def describe(answer: Answer) -> list[str]:
         lines.append(f"  optimal gains at the answer: k = {g.k:.6g}, lam = {g.lam:.6g}; "
                      f"cCoP bound {1e3 * pc:.4f} mm")
     return lines
-
-
-def relative_gap(answer: Answer) -> float:
-    """(above - value) / value: how tightly the boundary was bracketed."""
-    if answer.value is None or answer.above is None or answer.value == 0.0:
-        return math.inf
-    return (answer.above - answer.value) / answer.value

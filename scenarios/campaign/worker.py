@@ -149,10 +149,9 @@ def _child(task: RunTask) -> None:
         from scenarios.runner import run
 
         scenario = schema.resolve(tomllib.loads(task.text))
-        # the run directory holds only input.toml so far: the finished run replaces it whole
-        # (the runner refuses a non-empty directory otherwise), and input.toml is put back
+        # the campaign owns its run directories: an earlier attempt's (even a killed one's
+        # staging directory) is replaced
         summary = run(scenario, run_dir, quiet=True, force=True)
-        (run_dir / INPUT_FILE).write_text(task.text)
         row = result_row(task, summary, time.perf_counter() - start)
     except Exception as exc:  # recorded as the run's result; the campaign goes on
         message = " ".join(f"{type(exc).__name__}: {exc}".split())
@@ -160,9 +159,7 @@ def _child(task: RunTask) -> None:
         status = "refused" if isinstance(exc, BoundwalkError) else "error"
         row = failure_row(task, status, message, time.perf_counter() - start)
     row["cpu_s"] = time.process_time() - cpu
-    run_dir.mkdir(parents=True, exist_ok=True)
-    if not (run_dir / INPUT_FILE).exists():
-        (run_dir / INPUT_FILE).write_text(task.text)
+    run_dir.mkdir(parents=True, exist_ok=True)  # a run refused at set-up leaves none
     _write_row(run_dir, row)
 
 
@@ -180,8 +177,6 @@ def execute(task: RunTask) -> dict[str, Any]:
     run_dir = Path(task.run_dir)
     if run_dir.exists():
         shutil.rmtree(run_dir)
-    run_dir.mkdir(parents=True)
-    (run_dir / INPUT_FILE).write_text(task.text)
     warm(tomllib.loads(task.text).get("plant", "mujoco"))
     proc = multiprocessing.get_context("fork").Process(target=_child, args=(task,),
                                                         name=f"run-{task.run_id}")
@@ -198,6 +193,8 @@ def execute(task: RunTask) -> dict[str, Any]:
         row = failure_row(task, "crashed", f"the run's process died ({how})", wall)
     else:
         row = read_row(run_dir) or failure_row(task, "crashed", "no result row", wall)
+    run_dir.mkdir(parents=True, exist_ok=True)  # a child that died may have left none
+    (run_dir / INPUT_FILE).write_text(task.text)  # the scenario asked for, whatever happened
     if row["status"] != "ok" or not (run_dir / ROW_FILE).exists():
         _write_row(run_dir, row)
     return row

@@ -65,21 +65,13 @@ def _errors_vs_time(run: dict, out: Path) -> list[Path]:
     return [png, csv_path]
 
 
-def _fig_5_10(run: dict, out: Path) -> list[Path]:
-    png, js = out / "fig5.10_cumulated_time.png", out / "fig5.10_cumulated_time.json"
-    data = fig_5_10_data(run)
+def _figure_and_data(run: dict, out: Path, stem: str, data: dict, drawing: str,
+                     indent: int | None) -> list[Path]:
+    """``stem.png`` drawn by ``report_draw.<drawing>(run, data)`` and ``stem.json`` the data."""
+    png, js = out / f"{stem}.png", out / f"{stem}.json"
     draw = _draw()
-    draw.save_png(draw.fig_5_10(run, data), png)
-    _write_json(js, data, indent=1)
-    return [png, js]
-
-
-def _top_view(run: dict, out: Path) -> list[Path]:
-    png, js = out / "top_view.png", out / "top_view.json"
-    data = top_view_data(run)
-    draw = _draw()
-    draw.save_png(draw.top_view(run, data), png)
-    _write_json(js, data)  # no indent: long paths
+    draw.save_png(getattr(draw, drawing)(run, data), png)
+    _write_json(js, data, indent=indent)
     return [png, js]
 
 
@@ -89,7 +81,11 @@ def make_report(run_dir: str | Path, out_dir: str | Path | None = None) -> list[
     run = load_run(run_dir)
     out = Path(out_dir) if out_dir is not None else Path(run_dir) / "report"
     out.mkdir(parents=True, exist_ok=True)
-    files = _errors_vs_time(run, out) + _fig_5_10(run, out) + _top_view(run, out)
+    files = (_errors_vs_time(run, out)
+             + _figure_and_data(run, out, "fig5.10_cumulated_time", fig_5_10_data(run),
+                                "fig_5_10", indent=1)
+             # the top view's paths are long: no indent
+             + _figure_and_data(run, out, "top_view", top_view_data(run), "top_view", None))
     summary = {
         "run_dir": str(run["run_dir"]), "note": run["note"], "model": run["model"],
         "bounds": run["certificate"]["bounds"], "u_peak": run["certificate"]["u_peak"],

@@ -13,9 +13,7 @@ import numpy as np
 
 from controller.certificate import Certificate, tightening
 from controller.models import capture_point, dcm
-from controller.uncertainty import (
-    SourceBounds,
-)
+from controller.uncertainty import SourceBounds
 from controller.walking import (
     FEET,
     MPCConfig,
@@ -59,6 +57,7 @@ LOAD_S = 0.02  # s
 LATE_SPEED = 0.01  # m/s
 XY_FRACTION = 0.85  # the swing's horizontal motion ends at this fraction of it
 
+
 @dataclass
 class Contact:
     """What the WBC needs this step: stance soles and swing targets (sole frame, world)."""
@@ -74,6 +73,17 @@ def sole_centre(robot, side: str) -> np.ndarray:
     sid = robot.mj_sole_sites[side]
     cx, cy = robot.sole_rectangles[side].centre
     return d.site_xpos[sid] + d.site_xmat[sid].reshape(3, 3) @ np.array([cx, cy, 0.0])
+
+
+def support_box(robot) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper corners (2,) [m] of the rectangle hull of both soles as they are now
+    (the double support, exact for feet side by side and aligned)."""
+    corners = []
+    for side in SIDES:
+        centre = sole_centre(robot, side)[:2]
+        half = np.asarray(robot.sole_rectangles[side].half_size)
+        corners += [centre - half, centre + half]
+    return np.min(corners, axis=0), np.max(corners, axis=0)
 
 
 def capture_input(model, x: np.ndarray) -> np.ndarray:

@@ -25,7 +25,7 @@ from scenarios.progress import Progress
 from scenarios.runlog.mcap import McapLog
 from scenarios.runlog.summary import write_summary
 from scenarios.runlog.ticks import FEEDBACK_TOPIC, AxisTick, FeedbackTick, Injection
-from scenarios.sim.gaits import SIDES, StandingGait, WalkingGait, sole_centre
+from scenarios.sim.gaits import StandingGait, WalkingGait, sole_centre, support_box
 from scenarios.spec import AXES
 from wbc import WBCCommand, WholeBodyController
 from wbc.measure import realised_ccop, soles_only, true_com
@@ -127,8 +127,10 @@ class MujocoRun:
         m = self.robot.mj_model
         return sorted({m.body(v.body).id for v in self.robot.visual_meshes})
 
-    def states(self) -> np.ndarray:
-        c, cdot = true_com(self.robot)
+    def states(self, recompute: bool = True) -> np.ndarray:
+        """Both axes' state (2, n); ``recompute=False`` reads the CoM the last forward pass left
+        (right after mj_step: the state the step started from, at no kinematics cost)."""
+        c, cdot = true_com(self.robot, recompute)
         return axis_states(self.model.model, self.model.omega, c, cdot, self.pc_last)
 
     def _settle(self) -> None:
@@ -200,12 +202,7 @@ def _at_rest(sim: MujocoRun) -> dict:
     the stance soles, exact for feet side by side and aligned)."""
     c, cdot = true_com(sim.robot)
     xi = dcm(c[:2], cdot[:2], sim.model.omega)
-    corners = []
-    for side in SIDES:
-        centre = sole_centre(sim.robot, side)[:2]
-        half = np.array(sim.robot.sole_rectangles[side].half_size)
-        corners += [centre - half, centre + half]
-    lo, hi = np.min(corners, axis=0), np.max(corners, axis=0)
+    lo, hi = support_box(sim.robot)
     return {"com_speed_mps": float(np.linalg.norm(cdot[:2])), "dcm_m": xi.tolist(),
             "dcm_in_support": bool(np.all(xi >= lo) and np.all(xi <= hi))}
 
@@ -291,9 +288,11 @@ def _steps(sim: MujocoRun, stats: _Stats, wbc_log: WbcLog, n_steps: int, stop_at
                                       fz_max=contact.fz_max))
         data.ctrl[:] = out.tau
         t1 = time.perf_counter()
-        x_step = sim.states()  # the state at t, for the 1 ms check (mj_step recomputes from it)
         mujoco.mj_step(model, data)
         t2 = time.perf_counter()
+        # the state at t for the 1 ms check: mj_step's own forward pass computed it (a second
+        # kinematics pass before the step gave the same numbers bit for bit); p_c still of t
+        x_step = sim.states(recompute=False)
         sim.pc_last = realised_ccop(robot)
         cop_err = float(np.abs(sim.pc_last - (p_wbc - n_now)).max())
         if (k + 1 + sim.delay_ticks) % sim.tau_ticks == 0:

@@ -113,15 +113,20 @@ def test_concurrent_runs_into_one_directory_one_wins_the_other_is_refused(tmp_pa
 # --- interruption, crashes, kills ----------------------------------------------------------
 
 
-def test_sigint_stops_at_a_tick_and_the_log_says_interrupted(tmp_path, monkeypatch, capsys):
+def interrupt_at(monkeypatch, tick_index: int) -> None:
+    """SIGINT to this process as the linear plant logs feedback tick ``tick_index``."""
     tick = runner._linear_tick
 
     def interrupting(ctx, i, logs):
-        if i == 120:
+        if i == tick_index:
             os.kill(os.getpid(), signal.SIGINT)
         return tick(ctx, i, logs)
 
     monkeypatch.setattr(runner, "_linear_tick", interrupting)
+
+
+def test_sigint_stops_at_a_tick_and_the_log_says_interrupted(tmp_path, monkeypatch, capsys):
+    interrupt_at(monkeypatch, 120)
     out = tmp_path / "int"
     # what the process had before the run (a background job of a script inherits SIG_IGN)
     handler_before = signal.getsignal(signal.SIGINT)
@@ -363,14 +368,7 @@ def test_a_sweep_runs_each_period_into_one_directory_and_an_interrupt_ends_it(
     assert cli(["check", str(out)]) == 0
     with pytest.raises(RunDirError, match="exists and is not empty"):
         runner.run(sweep, out, quiet=True)
-    tick = runner._linear_tick
-
-    def interrupting(ctx, i, logs):
-        if i == 10:
-            os.kill(os.getpid(), signal.SIGINT)
-        return tick(ctx, i, logs)
-
-    monkeypatch.setattr(runner, "_linear_tick", interrupting)
+    interrupt_at(monkeypatch, 10)
     path = tmp_path / "sweep.toml"
     path.write_text(schema.dumps(sweep))
     assert cli(["run", str(path), "--out", str(out), "--quiet", "--force"]) == 130
