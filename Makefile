@@ -4,7 +4,7 @@ STAMP := .venv/.installed
 # the project's own folders: a scratch file elsewhere in the tree does not fail the tests
 LINTED := controller wbc robots scenarios tools bench tests
 
-.PHONY: demo test lint bench clean
+.PHONY: demo test lint bench validate calibrate clean
 
 $(STAMP): pyproject.toml
 	python3 -m venv .venv
@@ -21,6 +21,14 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) -m bench.run
+
+# the certificate on a fresh sample of the declared envelope (>= 300 runs; ~25 min on 2 cores)
+validate: $(STAMP)
+	$(PY) -m tools.validate --envelope talos_walking
+
+# re-measure the envelope's WBC budget cells (~12 min on 2 cores); then run make validate
+calibrate: $(STAMP)
+	$(PY) -m tools.calibrate --envelope talos_walking
 
 clean:
 	rm -rf .venv logs/*

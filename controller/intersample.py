@@ -34,6 +34,12 @@ discrete dynamics (MuJoCo's WBC) adds int_0^s Phi(s - r) H (p(r) - u) dr; with |
 L Phi(r) H is a sum of two exponentials (pcc: e^{+-omega r}; pdxp: e^{omega r}, e^{-gamma r};
 px: one), so it changes sign at most once, at r0, and the integral is |L Gamma(r0)| +
 |L Gamma(s) - L Gamma(r0)|. The realised input error itself is then within its bound + delta.
+
+A variation made of short spikes (a touch-down's impact, a few ms of tens of mm) is better
+bounded by its integral: with int_0^tau |p(r) - u| dr <= D (``impulse``, m s) over every period,
+the same term is at most D max_{0 <= r <= s} |L Phi(r) H|; L Phi(r) H is a sum of two
+exponentials, so is its derivative L Phi(r) G H, and the maximum is at 0, s or the one zero of the
+derivative. Both terms may be declared; their sum bounds a variation split between them.
 """
 
 from __future__ import annotations
@@ -81,9 +87,10 @@ class InterSampleBound:
 class _Flow:
     """The loop's matrices, and the support h of one row at any s and its linearisation."""
 
-    def __init__(self, cert, row: np.ndarray, deviation: float = 0.0):
+    def __init__(self, cert, row: np.ndarray, deviation: float = 0.0, impulse: float = 0.0):
         model = cert.model
         self.deviation = float(deviation)
+        self.impulse = float(impulse)
         self.tau = cert.tau
         self.model = model
         g, hvec = model.continuous()
@@ -124,7 +131,26 @@ class _Flow:
         return lphi, float(self.row @ gam), lphi + float(self.row @ gam) * self.k, lphi
 
     def drift(self, s: float) -> float:
-        """deviation * int_0^s |L Phi(r) H| dr (0 without a deviation)."""
+        """deviation int_0^s |L Phi(r) H| dr + impulse max_{r <= s} |L Phi(r) H| (0 without
+        either); nondecreasing in s."""
+        return self._sup_drift(s) + self._impulse_drift(s)
+
+    def _impulse_drift(self, s: float) -> float:
+        if self.impulse == 0.0:
+            return 0.0
+
+        def rate(r: float) -> float:
+            return float(self.row @ self.model.discretise(r)[0] @ self.h)
+
+        def slope(r: float) -> float:
+            return float(self.row @ self.model.discretise(r)[0] @ self.g @ self.h)
+
+        candidates = [abs(rate(0.0)), abs(rate(s))]
+        if s > 0.0 and slope(0.0) * slope(s) < 0.0:  # the one interior extremum
+            candidates.append(abs(rate(brentq(slope, 0.0, s, xtol=1e-15, rtol=1e-15))))
+        return self.impulse * max(candidates) * (1 + 1e-12)
+
+    def _sup_drift(self, s: float) -> float:
         if self.deviation == 0.0 or s == 0.0:
             return 0.0
 
@@ -155,17 +181,19 @@ class _Flow:
             min(a + width, self.tau))
 
 
-def support_at(cert, row, s: float, deviation: float = 0.0) -> float:
+def support_at(cert, row, s: float, deviation: float = 0.0, impulse: float = 0.0) -> float:
     """h(s): the bound of L x~(t_i + s) for a row L (n,), s in [0, tau] [s]; ``deviation``:
-    the bound of the realised input's variation within the period [m] (module docstring)."""
+    the bound of the realised input's variation within the period [m], ``impulse``: of its
+    integral over the period [m s] (module docstring)."""
     if not 0.0 <= s <= cert.tau:
         raise ModelError(f"s: {s!r} outside the period [0, {cert.tau!r}] s")
-    return _Flow(cert, np.asarray(row, dtype=float), _deviation(deviation)).support(s)
+    return _Flow(cert, np.asarray(row, dtype=float), _deviation(deviation),
+                 _deviation(impulse, "impulse", "m s")).support(s)
 
 
-def _deviation(value: float) -> float:
+def _deviation(value: float, name: str = "deviation", unit: str = "m") -> float:
     if not (np.isfinite(value) and value >= 0.0):
-        raise ModelError(f"deviation: {value!r}; valid: a finite input variation >= 0 m")
+        raise ModelError(f"{name}: {value!r}; valid: a finite input variation >= 0 {unit}")
     return float(value)
 
 
@@ -197,19 +225,21 @@ def _supremum(flow: _Flow, rtol: float, start: int) -> tuple[float, float, float
     return best, at, best
 
 
-def intersample_bounds(cert, rtol: float = 1e-7, start: int = 32, deviation: float = 0.0
-                       ) -> dict[str, InterSampleBound]:
+def intersample_bounds(cert, rtol: float = 1e-7, start: int = 32, deviation: float = 0.0,
+                       impulse: float = 0.0) -> dict[str, InterSampleBound]:
     """The bound over a whole period of each state variable of ``cert`` (keys as its bounds:
     ``c``, ``cdot``, ``xi``, ``pc`` (pdxp)), and of the held input error (same as sampled).
 
     ``deviation`` [m]: the bound of the realised input's variation around the held one within
-    the period (0: a held input, the exact linear plant)."""
+    the period; ``impulse`` [m s]: the bound of its integral over the period (0 and 0: a held
+    input, the exact linear plant). The held input error's bound adds ``deviation`` only."""
     if not 0.0 < rtol < 1.0:
         raise ModelError(f"rtol: {rtol!r}; valid: (0, 1)")
     deviation = _deviation(deviation)
+    impulse = _deviation(impulse, "impulse", "m s")
     out = {}
     for key, row in cert.rows().items():
-        flow = _Flow(cert, row, deviation)
+        flow = _Flow(cert, row, deviation, impulse)
         reached, at, bound = _supremum(flow, rtol, start)
         out[key] = InterSampleBound(cert.bounds[key], bound, reached, at, bound - reached)
     key = cert.input_key

@@ -7,7 +7,10 @@ Gamma(s) u_ref_i, and the true state x(t_i + s) is the one logged per simulation
 realised cCoP's variation p(r) - u_i within the period, delta = 2 x the WBC's instantaneous
 budget (the convention of ``controller.certificate.w_perp_bound``); that variation is the
 assumption, checked per step too (``assumption_violations``), as |u^| <= u_peak is at the
-instants. Models P->CCdot and P->X (whose state flows under the realised cCoP); Pd->XP's state
+instants. A run that logs an impulse bound D (``certificate.wbc_impulse``, an envelope's
+calibration) is checked on the integral of |p(r) - u_i| over each period instead, the spikes of a
+touch-down being short: the drift is then D max |L Phi(r) H|. Models P->CCdot and P->X (whose
+state flows under the realised cCoP); Pd->XP's state
 holds the realised CoP itself, whose lag the 1 ms log does not separate, and is refused.
 ``write_between`` writes the verdict as ``between.json`` beside the run's summary (the campaign
 worker does, for every MuJoCo run it can check).
@@ -36,14 +39,17 @@ __all__ = ["BetweenResult", "check_between", "write_between"]
 class BetweenResult:
     """Per variable row (``c_x``, ``xi_y``, ...) of the 1 ms check: max |error|, the bound over
     the period, the sampled bound, utilisation and violations; the per-step assumption
-    violations (|p(r) - u_i| > delta); delta [m] and the largest |p(r) - u_i| [m]; the steps
-    checked."""
+    violations (|p(r) - u_i| > delta per step, or its integral over a period above the
+    impulse bound D); delta [m] and the largest |p(r) - u_i| [m]; the steps checked; D [m s]
+    and the largest integral over a period [m s]."""
 
     variables: dict[str, dict[str, float]]
     assumption_violations: int
     deviation: float
     steps: int
     deviation_max: float = 0.0
+    impulse: float = 0.0
+    impulse_max: float = 0.0
 
     @property
     def passed(self) -> bool:
@@ -72,10 +78,11 @@ def check_between(run_dir: str | Path, rtol: float = 1e-7) -> BetweenResult:
         raise ScenarioError(f"model: the 1 ms check needs a MuJoCo run of model pcc or px, got "
                             f"{sc.plant} / {sc.model}")
     cert, ticks = certificate_of(run_dir)
-    delta = 2.0 * budget_for(sc).instantaneous
-    bounds = intersample_bounds(cert, rtol=rtol, deviation=delta)
+    delta, impulse = _allowance(sc)
+    bounds = intersample_bounds(cert, rtol=rtol, deviation=delta, impulse=impulse)
     t, x, pc = _steps(run_dir, cert.model.n_states)
     tau = cert.tau
+    step = float(t[1] - t[0]) if len(t) > 1 else 0.001
     period = np.floor(t / tau + 1e-9).astype(int)
     keep = period < len(ticks)  # the steps of closed periods
     t, x, pc, period = t[keep], x[keep], pc[keep], period[keep]
@@ -86,7 +93,7 @@ def check_between(run_dir: str | Path, rtol: float = 1e-7) -> BetweenResult:
     phi = np.array([m[0] for m in mats])[inverse]
     gam = np.array([m[1] for m in mats])[inverse]
     variables: dict[str, dict[str, float]] = {}
-    assumption, worst = 0, 0.0
+    assumption, worst, worst_impulse = 0, 0.0, 0.0
     for j, axis in enumerate(AXES):
         x_ref = np.array([tk.axes[axis].x_ref for tk in ticks])[period]
         u_ref = np.array([tk.axes[axis].u_ref for tk in ticks])[period]
@@ -94,9 +101,14 @@ def check_between(run_dir: str | Path, rtol: float = 1e-7) -> BetweenResult:
         ref = np.einsum("mij,mj->mi", phi, x_ref) + gam * u_ref[:, None]
         err = x[:, j, :] - ref
         dev = np.abs(pc[:, j] - u)
-        bad = ~(dev <= delta * (1 + RTOL) + 1e-15)
-        assumption += int(np.sum(bad))
         worst = max(worst, float(np.nanmax(dev, initial=0.0)))
+        # the departure's integral over each period (1 ms steps, the input held over each)
+        per_period = np.bincount(period, weights=np.nan_to_num(dev, nan=np.inf)) * step
+        worst_impulse = max(worst_impulse, float(np.max(per_period, initial=0.0)))
+        if impulse > 0.0:
+            assumption += int(np.sum(~(per_period <= impulse * (1 + RTOL) + 1e-18)))
+        else:
+            assumption += int(np.sum(~(dev <= delta * (1 + RTOL) + 1e-15)))
         for key, row in cert.rows().items():
             values = np.abs(err @ row)
             b = bounds[key]
@@ -105,7 +117,17 @@ def check_between(run_dir: str | Path, rtol: float = 1e-7) -> BetweenResult:
             variables[f"{key}_{axis}"] = {
                 "max_error": top, "bound": float(b.bound), "sampled_bound": float(b.sampled),
                 "utilisation": top / float(b.bound) if b.bound > 0 else 0.0, "violations": viol}
-    return BetweenResult(variables, assumption, delta, len(t), worst)
+    return BetweenResult(variables, assumption, delta, len(t), worst, impulse, worst_impulse)
+
+
+def _allowance(sc) -> tuple[float, float]:
+    """(deviation [m], impulse [m s]) the check allows: the logged impulse bound if the run
+    declares one (an envelope's calibration), else twice the instantaneous budget as a sup."""
+    declared = sc.certificate
+    if declared.wbc_impulse is not None:
+        return 0.0, declared.wbc_impulse
+    inst = declared.wbc_instantaneous  # logged by the run (older logs: the budget file)
+    return 2.0 * (inst if inst is not None else budget_for(sc).instantaneous), 0.0
 
 
 def write_between(run_dir: str | Path) -> BetweenResult:
@@ -114,6 +136,7 @@ def write_between(run_dir: str | Path) -> BetweenResult:
     (Path(run_dir) / "between.json").write_text(json.dumps({
         "passed": result.passed, "assumption_violations": result.assumption_violations,
         "deviation_m": result.deviation, "deviation_max_m": result.deviation_max,
+        "impulse_m_s": result.impulse, "impulse_max_m_s": result.impulse_max,
         "steps": result.steps,
         "variables": result.variables}, indent=2))
     return result

@@ -14,7 +14,8 @@ import wbc
 from scenarios.schema import ScenarioError
 from scenarios.spec import Scenario
 
-__all__ = ["BUDGET_MARGIN", "CALIBRATION_TAU", "WALKING_SPEEDS", "WBCBudget", "budget_for"]
+__all__ = ["BUDGET_MARGIN", "CALIBRATION_TAU", "WALKING_SPEEDS", "WBCBudget", "budget_for",
+           "envelope_budget"]
 
 # safety factor on the measured WBC budgets (the largest zoh realisation error and the largest
 # residual orthogonal to B over a calibration's runs, tools.calibrate): another trajectory of
@@ -43,6 +44,11 @@ class WBCBudget:
     instantaneous: float
     w_perp: float | None
     provenance: str
+    # the feedback period at which w_perp was measured [s] (elsewhere a derived bound serves)
+    w_perp_tau: float | None = CALIBRATION_TAU
+    # bound of the integral over a period of the realised cCoP's departure from the period's
+    # input [m s] (the 1 ms check); None: the sup bound 2 x instantaneous serves
+    impulse: float | None = None
 
 
 def calibration_key(scenario: Scenario) -> str:
@@ -74,6 +80,18 @@ def budget_for(scenario: Scenario) -> WBCBudget:
     budget (standing, or the larger of single and double support when walking). The runner
     declares the larger of w_perp and the residual derived from the instantaneous error.
     """
+    from scenarios.envelope import envelope_of
+
+    declared = scenario.certificate
+    if declared.wbc_budget is not None and declared.wbc_instantaneous is not None:
+        # a scenario that declares both budgets (a calibration run, a re-checked log) is
+        # judged on them alone; w_perp: the declared one, else derived
+        return WBCBudget(declared.wbc_budget, declared.wbc_instantaneous, declared.w_perp,
+                         "declared in the scenario", w_perp_tau=scenario.tau,
+                         impulse=declared.wbc_impulse)
+    envelope = envelope_of(scenario)
+    if envelope is not None:
+        return envelope_budget(envelope, scenario)
     measured = wbc.budget(scenario.robot)
     zoh = measured.get("zoh_equivalent", {})
     if scenario.walk.enabled and scenario.ground == "compliant":
@@ -99,3 +117,27 @@ def budget_for(scenario: Scenario) -> WBCBudget:
     return WBCBudget(BUDGET_MARGIN * cal["max"], BUDGET_MARGIN * inst,
                      None if w_perp is None else BUDGET_MARGIN * w_perp,
                      f"{scenario.robot}:{key}")
+
+
+def envelope_budget(envelope, scenario: Scenario) -> WBCBudget:
+    """The budget of the scenario's cell (tau, speed class) of its envelope's calibration
+    (``tools.calibrate --envelope``), its margin already applied; a tau the envelope does not
+    certify takes the nearest certified one (the run is uncertified anyway)."""
+    table = wbc.budget(scenario.robot).get("envelopes", {}).get(envelope.name)
+    hint = f"`python -m tools.calibrate --envelope {envelope.path.stem}`"
+    if table is None:
+        raise ScenarioError(f"robot: no calibrated WBC budget for envelope {envelope.name!r} "
+                            f"of {scenario.robot}; measure it with {hint}")
+    if table.get("calibration_key") != envelope.calibration_key:
+        raise ScenarioError(f"robot: the WBC budget of envelope {envelope.name!r} was "
+                            f"calibrated for another declaration of it (its family, limits or "
+                            f"calibration plan changed since); re-measure it with {hint}")
+    tau = min(envelope.taus, key=lambda t: (abs(t - scenario.tau), t))
+    key = envelope.cell(tau, scenario.walk.speed if scenario.walk.enabled else 0.0)
+    cell = table["cells"].get(key)
+    if cell is None:
+        raise ScenarioError(f"tau: no calibrated cell {key!r} in envelope {envelope.name!r}; "
+                            f"calibrated: {', '.join(table['cells'])}; re-run {hint}")
+    return WBCBudget(cell["zoh"], cell["instantaneous"], cell["w_perp"],
+                     f"{scenario.robot}:envelope {envelope.name} {key}", w_perp_tau=tau,
+                     impulse=cell["impulse"])

@@ -16,7 +16,7 @@ __all__ = ["add_commands", "run_scenario"]
 
 
 def run_scenario(name_or_path: str, out: str | None, quiet: bool, overrides: dict,
-                 force: bool = False) -> int:
+                 force: bool = False, uncertified: bool = False) -> int:
     """Run a scenario, print its check table; the exit code (:mod:`scenarios.exits`).
 
     ``overrides``: field -> value (dotted for a section); None values are ignored.
@@ -28,13 +28,18 @@ def run_scenario(name_or_path: str, out: str | None, quiet: bool, overrides: dic
     scenario = schema.override(catalog.load(name_or_path), changes)
     stamp = time.strftime("%Y%m%d-%H%M%S")
     out_dir = Path(out) if out else Path("logs") / f"{scenario.name}-{stamp}"
-    summary = run(scenario, out_dir, quiet=quiet, force=force)
+    summary = run(scenario, out_dir, quiet=quiet, force=force, uncertified=uncertified)
     print_table(summary["variables"], summary["assumption_violations"])
     status = summary["status"]
     if summary.get("fell"):
         print("FELL")
     print(f"passed: {summary['passed']}  (real-time factor "
           f"{summary['timing']['real_time_factor']:.2f})")
+    envelope = summary.get("envelope") or {}
+    if envelope.get("name"):
+        print(f"envelope {envelope['name']}: "
+              + ("certified" if envelope["certified"] else "UNCERTIFIED (outside: "
+                 + "; ".join(envelope["outside"]) + ")"))
     print(f"logs: {out_dir}")
     runs = [sweep_dir(out_dir, t) for t in scenario.sweep_tau] or [out_dir]
     for run_dir in runs:
@@ -115,8 +120,12 @@ def add_commands(sub) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--robot", choices=robots.available(), help="override the scenario's robot")
     p.add_argument("--seed", type=int, help="override the scenario's seed")
+    p.add_argument("--uncertified", action="store_true",
+                   help="run a scenario outside its declared envelope (scenarios/envelopes), "
+                   "marked uncertified in its summary, instead of refusing it")
     p.set_defaults(func=lambda a: run_scenario(a.scenario, a.out, a.quiet,
-                                               {"robot": a.robot, "seed": a.seed}, a.force))
+                                               {"robot": a.robot, "seed": a.seed}, a.force,
+                                               a.uncertified))
     p = sub.add_parser("check", help="re-check a run's log against recomputed bounds",
                        epilog=exits.EPILOG)
     p.add_argument("run_dir", type=Path)

@@ -26,7 +26,8 @@ from controller.models import CoMModel, Gains, closed_loop, jury_violations
 from controller.optimal import optimal_gains
 from controller.uncertainty import SourceBounds
 from scenarios import schema
-from scenarios.budgets import CALIBRATION_TAU, WBCBudget, budget_for
+from scenarios.budgets import WBCBudget, budget_for
+from scenarios.envelope import judge, refuse_outside
 from scenarios.interrupt import StopRequest
 from scenarios.progress import Progress
 from scenarios.runlog.mcap import STATUS_TOPIC, McapLog
@@ -105,8 +106,15 @@ def prepare(scenario: Scenario, w_perp_peak: float = LINEAR_W_PERP,
 
     ``budget`` replaces the robot's measured WBC budget (tools.calibrate, which measures it).
     """
+    if scenario.plant == "mujoco":
+        budget = budget or budget_for(scenario)
     model, sources, cert = certify(scenario, w_perp_peak, budget)
-    return RunContext(scenario, model, sources, cert, inject(scenario, cert, scenario.n_ticks))
+    inst, impulse = scenario.certificate.wbc_instantaneous, scenario.certificate.wbc_impulse
+    if budget is not None:
+        inst = budget.instantaneous if inst is None else inst
+        impulse = budget.impulse if impulse is None else impulse
+    return RunContext(scenario, model, sources, cert, inject(scenario, cert, scenario.n_ticks),
+                      wbc_instantaneous=inst, wbc_impulse=impulse)
 
 
 def certify(scenario: Scenario, w_perp_peak: float = LINEAR_W_PERP,
@@ -128,7 +136,8 @@ def certify(scenario: Scenario, w_perp_peak: float = LINEAR_W_PERP,
     # derived from the instantaneous error (it grows with tau, and with the gains) is declared
     # if larger
     w_measured = budget.w_perp if mujoco_plant else None
-    measured_here = w_measured is not None and abs(scenario.tau - CALIBRATION_TAU) < 1e-12
+    measured_here = (w_measured is not None and budget.w_perp_tau is not None
+                     and abs(scenario.tau - budget.w_perp_tau) < 1e-12)
     gains = resolve_gains(scenario, model, sources, w_measured if measured_here else 0.0)
     cert = make_certificate(model, scenario.tau, gains, sources, w_perp_peak)
     w_perp = w_perp_peak
@@ -152,7 +161,9 @@ def resolved_scenario(ctx: RunContext) -> Scenario:
                                   lam=float(ctx.cert.gains.lam)),
         certificate=dataclasses.replace(sc.certificate,
                                         wbc_budget=float(ctx.sources.extra_u_peak),
-                                        w_perp=float(ctx.cert.w_perp_peak)))
+                                        w_perp=float(ctx.cert.w_perp_peak),
+                                        wbc_instantaneous=ctx.wbc_instantaneous,
+                                        wbc_impulse=ctx.wbc_impulse))
 
 
 def check_resolved(ctx: RunContext) -> None:
@@ -310,18 +321,26 @@ def _run_into(ctx: RunContext, out: Path, quiet: bool, stop: StopRequest,
 
 
 def run(scenario: Scenario, out: str | Path, quiet: bool = False,
-        budget: WBCBudget | None = None, force: bool = False) -> dict:
+        budget: WBCBudget | None = None, force: bool = False,
+        uncertified: bool = False) -> dict:
     """Run a scenario into directory ``out``; return its summary (summary.json's content).
 
     ``budget``: the WBC budget to use instead of the robot's measured one. ``out`` must not
     hold anything yet unless ``force`` (then it is replaced whole when the run ends); the run is
     written beside it (:class:`RunDir`) and moved into place when it ends. SIGINT and SIGTERM
-    end it at the next feedback tick with ``"status": "interrupted"``.
+    end it at the next feedback tick with ``"status": "interrupted"``. A scenario outside its
+    family's declared envelope (``scenarios.envelope``) is refused unless ``uncertified``; the
+    summary's ``envelope`` entry says whether it ran certified.
     """
     out = Path(out)
     # everything that can be refused is, before a directory exists
     subs = [scenario.replace(tau=t, sweep_tau=()) for t in scenario.sweep_tau] or [scenario]
-    ctxs = [prepare(sc, budget=budget) for sc in subs]
+    verdicts = [judge(sc) for sc in subs]
+    if not uncertified:
+        for verdict in verdicts:
+            refuse_outside(verdict)
+    ctxs = [dataclasses.replace(prepare(sc, budget=budget), envelope=v.summary())
+            for sc, v in zip(subs, verdicts, strict=True)]
     for ctx in ctxs:
         check_resolved(ctx)
     with RunDir(out, force) as rd, StopRequest() as stop:

@@ -121,6 +121,15 @@ def _schema() -> dict[str, Any]:
                                     "the robot's measured one (tools.calibrate)"),
             "w_perp": Field(float, None, -1.0, 1.0, none_when="negative",
                             doc="residual orthogonal to B [m]; absent or < 0: derived"),
+            "wbc_instantaneous": Field(
+                float, None, -1.0, 1.0, none_when="negative",
+                doc="bound of the 1 ms realisation error [m] (half the within-period deviation "
+                    "the 1 ms check allows); absent or < 0: the robot's measured one"),
+            "wbc_impulse": Field(
+                float, None, -1.0, 1.0, none_when="negative",
+                doc="bound of the integral over a period of the realised cCoP's departure from "
+                    "the period's input [m s] (the 1 ms check; an envelope's calibration); "
+                    "absent or < 0: the sup bound of wbc_instantaneous serves"),
         },
         "walk": {
             "enabled": Field(bool, False, doc="walk (MPC) or stand"),
@@ -144,6 +153,23 @@ def _schema() -> dict[str, Any]:
 
 
 SCHEMA: dict[str, Any] = _schema()
+
+
+def _fields(schema: dict[str, Any], prefix: str = "") -> dict[str, Field]:
+    out: dict[str, Field] = {}
+    for key, value in schema.items():
+        if isinstance(value, dict):
+            out.update(_fields(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
+# every field by its dotted name (``walk.speed``) and its default (a list field as a tuple)
+SCHEMA_FIELDS: dict[str, Field] = _fields(SCHEMA)
+SCHEMA_KEYS: tuple[str, ...] = tuple(SCHEMA_FIELDS)
+DEFAULTS: dict[str, Any] = {k: tuple(f.default) if f.kind is list else f.default
+                            for k, f in SCHEMA_FIELDS.items()}
 
 
 def _resolve(schema: dict[str, Any], raw: dict[str, Any], prefix: str) -> dict[str, Any]:

@@ -105,6 +105,8 @@ class CertificateSpec:
 
     wbc_budget: float | None
     w_perp: float | None
+    wbc_instantaneous: float | None = None
+    wbc_impulse: float | None = None
 
 
 @dataclass(frozen=True)

@@ -22,6 +22,11 @@ A calibration is one override dict or a list of them (the budget is then the max
 runs, and "runs" records each run's own maximum).
 
     python -m tools.calibrate [--robot talos] [--force-lag RATE]
+
+An envelope's budget (``scenarios/envelopes/<name>.toml``), one cell per certified tau and speed
+class, is calibrated by a campaign over the envelope instead (``tools.envelope_budget``):
+
+    python -m tools.calibrate --envelope talos_walking [--workers N] [--out DIR]
 """
 
 from __future__ import annotations
@@ -138,6 +143,30 @@ def write_zoh(robot: str, calibrations: dict[str, dict | list[dict]], measured: 
                            **{k: json.dumps(v) for k, v in calibrations.items()}}})
 
 
+def calibrate_envelope(name: str, workers: int | None, out: Path | None) -> int:
+    """Run the envelope's calibration campaign and write its cells; print them."""
+    from scenarios.campaign import run_campaign
+    from scenarios.campaign.plans import calibration_campaign
+    from scenarios.envelope import ENVELOPE_DIR, load_envelope
+    from tools.envelope_budget import write_envelope_budget
+
+    envelope = load_envelope(ENVELOPE_DIR / f"{name}.toml")
+    campaign = calibration_campaign(envelope)
+    out = out or Path("logs") / campaign.name
+    result = run_campaign(campaign, out, workers=workers, figures=False)
+    table = write_envelope_budget(envelope, envelope.applies["robot"], result.rows, out)
+    print(f"envelope {envelope.name}: {table['sample']['runs']} runs "
+          f"({table['sample']['statuses']}), {table['sample']['fell']} fell")
+    print(f"{'cell':28s} {'runs':>4s} {'zoh mm':>8s} {'impulse mm s':>13s} {'w_perp mm':>10s} "
+          f"{'inst mm':>8s}  margins (budget / largest)")
+    for key, cell in table["cells"].items():
+        margins = " ".join(f"{k} {v:.2f}" for k, v in cell["margin"].items())
+        print(f"{key:28s} {cell['runs']:4d} {cell['zoh'] * 1e3:8.3f} "
+              f"{cell['impulse'] * 1e3:13.4f} {cell['w_perp'] * 1e3:10.4f} "
+              f"{cell['instantaneous'] * 1e3:8.2f}  {margins}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m tools.calibrate", description=__doc__.splitlines()[0]
@@ -148,7 +177,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--force-lag", type=float, default=0.0, metavar="RATE",
                         help="calibrate a force loop lagging at RATE [1/s] (Pd->XP on stiff "
                         "ground) instead of the default calibrations")
+    parser.add_argument("--envelope", metavar="NAME",
+                        help="calibrate the budget cells of scenarios/envelopes/NAME.toml by a "
+                        "campaign over it (minutes to tens of minutes)")
+    parser.add_argument("--workers", type=int, help="local processes for --envelope (default: "
+                        "all cores)")
+    parser.add_argument("--out", type=Path, help="campaign directory for --envelope (default "
+                        "logs/calibrate-NAME)")
     args = parser.parse_args(argv)
+    if args.envelope:
+        return calibrate_envelope(args.envelope, args.workers, args.out)
 
     calibrations = force_lag_calibrations(args.force_lag) if args.force_lag else CALIBRATIONS
     measured = calibrate(args.robot, calibrations)

@@ -49,7 +49,8 @@ def _toml_value(value: Any) -> str:
 def _campaign_toml(campaign: Campaign, axes: dict[str, list]) -> str:
     base = str(Path(campaign.base).resolve()) if campaign.base.endswith(".toml") else campaign.base
     lines = [f"name = {_toml_value(campaign.name)}", f"base = {_toml_value(base)}",
-             'combine = "zip"  # one value per run, in order', "", "[set]"]
+             'combine = "zip"  # one value per run, in order',
+             f"uncertified = {_toml_value(campaign.uncertified)}", "", "[set]"]
     lines += [f"{_toml_value(k)} = {_toml_value(v)}" for k, v in campaign.fixed.items()]
     lines += ["", "[axes]"] + [f"{_toml_value(k)} = {_toml_value(v)}" for k, v in axes.items()]
     return "\n".join(lines) + "\n"
@@ -127,7 +128,7 @@ def run_campaign(campaign: Campaign, out: str | Path | None = None, engine: str 
             rows[run.run_id] = done
         else:
             tasks.append(RunTask(run.run_id, scenario_hash(run.text), run.text, run.params,
-                                 str(run_dir), timeout))
+                                 str(run_dir), timeout, campaign.uncertified))
     n_workers = workers or engines.default_workers()
     bar = _Bar(len(runs), len(rows), sum(not r.get("passed") for r in rows.values()), quiet)
 

@@ -27,7 +27,8 @@ __all__ = ["flatten", "rank", "reproduce_command", "summarise", "write_table"]
 
 FIXED = ("passed", "fell", "assumption_violations", "bound_violations", "utilisation_max",
          "worst_variable", "between_violations", "between_assumption_violations",
-         "between_deviation_max_m", "between_deviation_m",
+         "between_deviation_max_m", "between_deviation_m", "between_impulse_max_m_s",
+         "between_impulse_m_s", "w_perp_max_m", "w_perp_peak_m", "envelope_certified",
          "wbc_error_max_m", "wbc_error_t_s", "wbc_budget_m", "wbc_error_ratio", "steps",
          "wall_s", "cpu_s", "real_time_factor")
 

@@ -3,6 +3,7 @@
     name = "stand-seeds"          # optional: the file's stem
     base = "stand"                # a catalogue name, or a scenario file (relative to this file)
     combine = "product"           # or "zip": the i-th values of every axis together
+    uncertified = false           # true: run scenarios outside their envelope, marked so
 
     [set]                         # applied to every run (dotted keys)
     duration = 1.0
@@ -23,6 +24,7 @@ keeps its id (and its directory) when the axes are reordered or extended.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import itertools
 import math
@@ -41,7 +43,7 @@ __all__ = ["Campaign", "CampaignError", "RunSpec", "expand", "load_campaign", "p
 
 RANDOM_KINDS = ("uniform", "integers", "choice")
 MAX_RUNS = 100_000
-TOP_KEYS = ("name", "description", "base", "combine", "set", "axes")
+TOP_KEYS = ("name", "description", "base", "combine", "set", "axes", "uncertified")
 
 
 class CampaignError(BoundwalkError):
@@ -68,6 +70,8 @@ class Campaign:
     axes: dict[str, list[Any]] = field(default_factory=dict)
     combine: str = "product"
     description: str = ""
+    # run scenarios outside their declared envelope (marked uncertified) instead of refusing
+    uncertified: bool = False
 
 
 def _flatten(table: dict, prefix: str = "") -> dict[str, Any]:
@@ -234,7 +238,10 @@ def load_campaign(spec: str | Path, sets: list[str] = ()) -> Campaign:
     for item in sets:
         key, values = parse_set(item)
         axes[key] = values
-    return Campaign(name, base, fixed, axes, combine, table.get("description", ""))
+    uncertified = table.get("uncertified", False)
+    if not isinstance(uncertified, bool):
+        raise CampaignError(f"uncertified: expected true or false, got {uncertified!r}")
+    return Campaign(name, base, fixed, axes, combine, table.get("description", ""), uncertified)
 
 
 def _combinations(campaign: Campaign) -> list[dict[str, Any]]:
@@ -270,7 +277,7 @@ def expand(campaign: Campaign) -> list[RunSpec]:
     axes = dict(campaign.axes)
     if base.sweep_tau and "tau" not in axes and "tau" not in campaign.fixed:
         axes["tau"] = list(base.sweep_tau)
-    campaign = Campaign(campaign.name, campaign.base, campaign.fixed, axes, campaign.combine)
+    campaign = dataclasses.replace(campaign, axes=axes)
     runs, seen = [], set()
     for params in _combinations(campaign):
         scenario = schema.override(base, {**defaults, **campaign.fixed, **params})

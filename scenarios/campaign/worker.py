@@ -46,6 +46,7 @@ class RunTask:
     params: dict[str, Any]
     run_dir: str
     timeout: float | None = None
+    uncertified: bool = False  # run it outside its envelope, marked (scenarios.envelope)
 
 
 def _base_row(task: RunTask, status: str, error: str = "") -> dict[str, Any]:
@@ -59,10 +60,13 @@ def failure_row(task: RunTask, status: str, error: str, wall_s: float = math.nan
     row.update({"passed": False, "fell": False, "assumption_violations": 0,
                 "bound_violations": 0, "variables": {}, "wbc_error_max_m": math.nan,
                 "wbc_error_t_s": math.nan, "wbc_budget_m": math.nan,
-                "wbc_error_ratio": math.nan, "steps": 0, "wall_s": wall_s,
+                "wbc_error_ratio": math.nan, "w_perp_max_m": math.nan,
+                "w_perp_peak_m": math.nan, "envelope_certified": False, "steps": 0,
+                "wall_s": wall_s,
                 "cpu_s": math.nan, "real_time_factor": math.nan, "between_violations": math.nan,
                 "between_assumption_violations": math.nan, "between_deviation_max_m": math.nan,
-                "between_deviation_m": math.nan, "between": {}})
+                "between_deviation_m": math.nan, "between_impulse_max_m_s": math.nan,
+                "between_impulse_m_s": math.nan, "between": {}})
     return row
 
 
@@ -77,6 +81,22 @@ def wbc_error(run_dir: Path) -> tuple[float, float]:
     err = zoh_error(ticks)
     i = int(np.nanargmax(err.max(axis=1)))
     return float(err[i].max()), float(ticks[i].t)
+
+
+def w_perp_max(run_dir: Path) -> float:
+    """The largest component of the residual orthogonal to B over a run's ticks and axes [m]
+    (``controller.certificate.check_axis``); NaN for a run without a closed period."""
+    from controller.certificate import check_axis
+    from scenarios.logcheck import certificate_of
+    from scenarios.runlog.ticks import axis_arrays
+    from scenarios.spec import AXES
+
+    cert, fb = certificate_of(run_dir)
+    if not fb:
+        return math.nan
+    a, b = cert.model.discretise(cert.tau)
+    checks = [check_axis(cert, *axis_arrays(fb, axis, a, b)) for axis in AXES]
+    return max(float(np.abs(c.w_perp).max(initial=0.0)) for c in checks)
 
 
 def result_row(task: RunTask, summary: dict, wall_s: float) -> dict[str, Any]:
@@ -96,12 +116,24 @@ def result_row(task: RunTask, summary: dict, wall_s: float) -> dict[str, Any]:
         "variables": variables, "wbc_error_max_m": err, "wbc_error_t_s": t_err,
         "wbc_budget_m": float(budget) if budget is not None else math.nan,
         "wbc_error_ratio": err / budget if budget else math.nan,
+        "w_perp_max_m": _or_nan(w_perp_max, run_dir),
+        "w_perp_peak_m": float(resolved.certificate.w_perp or 0.0),
+        "envelope_certified": bool((summary.get("envelope") or {}).get("certified", False)),
         "steps": int(summary.get("steps", 0)), "wall_s": wall_s,
         "real_time_factor": float(summary.get("timing", {}).get("real_time_factor", math.nan)),
     })
     if summary.get("error"):
         row["error"] = str(summary["error"])
     return row
+
+
+def _or_nan(measure, run_dir: Path) -> float:
+    from scenarios.logcheck import IncompleteLogError
+
+    try:
+        return measure(run_dir)
+    except IncompleteLogError:
+        return math.nan
 
 
 def _between(run_dir: Path, resolved) -> dict[str, Any]:
@@ -113,6 +145,7 @@ def _between(run_dir: Path, resolved) -> dict[str, Any]:
 
     none = {"between_violations": math.nan, "between_assumption_violations": math.nan,
             "between_deviation_max_m": math.nan, "between_deviation_m": math.nan,
+            "between_impulse_max_m_s": math.nan, "between_impulse_m_s": math.nan,
             "between": {}}
     if resolved.plant != "mujoco" or resolved.model == "pdxp":
         return none
@@ -124,6 +157,8 @@ def _between(run_dir: Path, resolved) -> dict[str, Any]:
             "between_assumption_violations": result.assumption_violations,
             "between_deviation_max_m": result.deviation_max,
             "between_deviation_m": result.deviation,
+            "between_impulse_max_m_s": result.impulse_max,
+            "between_impulse_m_s": result.impulse,
             "between": {k: v["utilisation"] for k, v in result.variables.items()}}
 
 
@@ -151,7 +186,8 @@ def _child(task: RunTask) -> None:
         scenario = schema.resolve(tomllib.loads(task.text))
         # the campaign owns its run directories: an earlier attempt's (even a killed one's
         # staging directory) is replaced
-        summary = run(scenario, run_dir, quiet=True, force=True)
+        summary = run(scenario, run_dir, quiet=True, force=True,
+                      uncertified=task.uncertified)
         row = result_row(task, summary, time.perf_counter() - start)
     except Exception as exc:  # recorded as the run's result; the campaign goes on
         message = " ".join(f"{type(exc).__name__}: {exc}".split())

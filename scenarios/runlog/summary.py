@@ -44,6 +44,8 @@ def write_summary(out: Path, ctx, axis_logs: dict, extra: dict[str, Any]) -> dic
         "timing": {"real_time_factor": 0.0, "wbc_solve_us_median": 0.0,
                    "mpc_solve_us_median": 0.0, "tick_us_median": 0.0},
     }
+    if getattr(ctx, "envelope", None) is not None:
+        summary["envelope"] = ctx.envelope
     summary.update(extra)
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
     return summary

@@ -32,6 +32,12 @@ class RunContext:
     sources: SourceBounds
     cert: Certificate
     injected: dict[str, dict[str, np.ndarray]]
+    # the 1 ms realisation error's bound [m] (MuJoCo runs; the 1 ms check allows twice it)
+    wbc_instantaneous: float | None = None
+    # bound of the realised cCoP's departure integrated over a period [m s] (envelope runs)
+    wbc_impulse: float | None = None
+    # the envelope's verdict (scenarios.envelope.Verdict.summary), written to summary.json
+    envelope: dict | None = None
 
     @property
     def n_ticks(self) -> int:

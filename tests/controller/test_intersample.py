@@ -101,3 +101,32 @@ def test_a_varying_realised_input_adds_its_exact_integral(model, tau, gains, key
         assert held < varying <= held + drift * (1 + 1e-9)
     with pytest.raises(ValueError, match=r"deviation: -1\.0; valid"):
         intersample_bounds(cert, deviation=-1.0)
+
+
+@pytest.mark.parametrize(("model", "tau", "gains", "key"), INTERIOR)
+def test_an_impulse_bound_adds_the_peak_of_the_input_response(model, tau, gains, key):
+    """The impulse term D max_{r <= s} |L Phi(r) H| against a dense grid of |L Phi(r) H|, and
+    reached: a narrow pulse of integral D at the worst r moves L x by D |L Phi(r) H| within
+    1e-3 (relative), integrated exactly with the model's own flow."""
+    cert = cert_of(model, tau, gains)
+    impulse = 2e-5  # [m s]: e.g. 20 mm for 1 ms
+    _, h = model.continuous()
+    grid = np.linspace(0.0, tau, 4001)
+    for name, row in cert.rows().items():
+        rate = np.array([row @ model.discretise(t)[0] @ h for t in grid])
+        drift = (support_at(cert, row, tau, impulse=impulse) - support_at(cert, row, tau))
+        peak = float(np.max(np.abs(rate)))
+        assert peak * impulse <= drift * (1 + 1e-9)
+        assert drift == pytest.approx(peak * impulse, rel=1e-6), name
+        # the pulse p - u = D / w on [s - r* - w, s - r*): its response at s
+        r_star = grid[int(np.argmax(np.abs(rate)))]
+        width = tau * 1e-4
+        start = max(tau - r_star - width, 0.0)
+        phi_rest = model.discretise(max(tau - start - width, 0.0))[0]
+        pulse = phi_rest @ model.discretise(width)[1] * (impulse / width)
+        assert abs(row @ pulse) == pytest.approx(peak * impulse, rel=1e-3), name
+        held = intersample_bounds(cert)[name].bound
+        spiky = intersample_bounds(cert, impulse=impulse)[name].bound
+        assert held < spiky <= held + drift * (1 + 1e-9)
+    with pytest.raises(ValueError, match=r"impulse: -1\.0; valid"):
+        intersample_bounds(cert, impulse=-1.0)

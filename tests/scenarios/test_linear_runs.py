@@ -116,10 +116,14 @@ def test_unknown_scenario_lists_the_valid_ones(capsys):
 
 
 
-def test_walking_budget_is_chosen_by_speed_and_refused_past_the_measured_range():
-    """A walk uses the calibration measured at or above its speed; faster has no budget."""
+def test_walking_budget_is_chosen_by_speed_and_refused_past_the_measured_range(monkeypatch):
+    """Outside any envelope's family, a walk uses the example calibration measured at or above
+    its speed; faster has no budget."""
+    import scenarios.envelope
     from scenarios.budgets import BUDGET_MARGIN, WALKING_SPEEDS, budget_for
     from tools.calibrate import CALIBRATIONS
+
+    monkeypatch.setattr(scenarios.envelope, "envelope_of", lambda scenario: None)
 
     def cfg(speed):
         return schema.resolve({"name": "w", "plant": "mujoco", "walk": {"enabled": True,

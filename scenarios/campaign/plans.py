@@ -1,0 +1,153 @@
+"""Campaigns that sample a declared envelope: the calibration's (stratified by budget cell) and
+the validation's (the whole envelope afresh, other seeds).
+
+Each certified field is drawn independently per run: a range uniformly (rounded to the quantum
+its field needs: 1 ms for times, 0.01 m/s for speeds, 0.1 mm for magnitudes), a list of choices
+uniformly, ``"any"`` (the emergency stop) as no stop for half of the runs and a uniform instant
+of the run for the other half. One run in four is a corner: every magnitude at the top of its
+range (the largest disturbances, the fastest walk of its cell, the longest delay), the events
+that dominate the WBC's error (touch-downs at speed, stops) being kept random. The base of both
+is the envelope's family with the fields of the catalogue's ``walk`` left at their defaults.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from scenarios.campaign.spec import Campaign
+from scenarios.envelope import Envelope, Limit
+
+__all__ = ["calibration_campaign", "corner_scenario", "validation_campaign"]
+
+# fields a corner run does not push to their top (they are not disturbance magnitudes)
+NOT_MAGNITUDES = ("duration", "walk.steps", "walk.stop_at", "actuation.period",
+                  "model_error.period", "estimation.period")
+CORNER_EVERY = 4
+
+
+def _quantum(key: str) -> float:
+    if key in ("duration", "walk.stop_at", "delay.seconds", "tau") or key.endswith(".period"):
+        return 0.001
+    if key == "walk.speed":
+        return 0.01
+    return 1e-4
+
+
+def _tidy(value: float, key: str) -> float:
+    q = _quantum(key)
+    return float(f"{round(value / q) * q:.10g}")
+
+
+def _draw(key: str, limit: Limit, rng: np.random.Generator, corner: bool, duration: float):
+    if limit.choices is not None:
+        return limit.choices[int(rng.integers(len(limit.choices)))]
+    if limit.low is None:  # "any": the stop, at any instant of the run or none
+        return _tidy(float(rng.uniform(0.0, duration)), key) if rng.random() < 0.5 else -1.0
+    if key == "walk.steps":
+        return int(rng.integers(int(limit.low), int(limit.high), endpoint=True))
+    if corner and key not in NOT_MAGNITUDES:
+        return _tidy(limit.high, key)
+    return _tidy(float(rng.uniform(limit.low, limit.high)), key)
+
+
+def _runs(envelope: Envelope, count: int, rng: np.random.Generator, duration: float,
+          fixed: dict, corner: bool | None = None) -> list[dict]:
+    """``count`` parameter sets over the certified fields, ``fixed`` fields held; one in
+    ``CORNER_EVERY`` a corner unless ``corner`` says."""
+    runs = []
+    for i in range(count):
+        corner_run = i % CORNER_EVERY == 0 if corner is None else corner
+        params = {key: fixed[key] if key in fixed else
+                  _draw(key, limit, rng, corner_run, duration)
+                  for key, limit in envelope.certified.items() if key != "duration"}
+        params["seed"] = int(rng.integers(1, 2**31 - 1))
+        runs.append(params)
+    return runs
+
+
+def _campaign(envelope: Envelope, name: str, runs: list[dict], fixed: dict,
+              uncertified: bool) -> Campaign:
+    keys = sorted({k for r in runs for k in r})
+    axes = {k: [r[k] for r in runs] for k in keys}
+    return Campaign(name, "walk" if envelope.applies.get("walk.enabled") else "stand",
+                    {**_base_fields(envelope), **fixed}, axes, "zip",
+                    f"sampled from envelope {envelope.name}", uncertified)
+
+
+def _base_fields(envelope: Envelope) -> dict:
+    """The family's values; every other field the base (catalogue ``walk`` or ``stand``) sets
+    is a certified field, hence an axis of the campaign."""
+    return {**envelope.applies, "record.rerun": False}
+
+
+def calibration_campaign(envelope: Envelope, name: str | None = None) -> Campaign:
+    """The calibration's campaign: ``runs_per_cell`` runs in every budget cell (tau x speed
+    class), each declaring the provisional budget and run uncertified (the budget it measures
+    does not exist yet)."""
+    plan = envelope.calibration
+    rng = np.random.default_rng(plan["seed"])
+    duration = float(plan["duration"])
+    speed = envelope.certified.get("walk.speed")
+    runs = []
+    for tau in envelope.taus:
+        low = speed.low if speed is not None else 0.0
+        for top in envelope.speed_classes or (None,):
+            if envelope.is_excluded(tau, top or 0.0):
+                low = (top or 0.0) + 0.01
+                continue
+            if top is not None:
+                cell_limit = Limit(low, min(top, speed.high))
+                low = top + 0.01
+            sets = _runs(envelope, int(plan["runs_per_cell"]), rng, duration, {"tau": tau})
+            for i, params in enumerate(sets):
+                if top is not None:
+                    params["walk.speed"] = _draw("walk.speed", cell_limit, rng,
+                                                 i % CORNER_EVERY == 0, duration)
+            runs += sets
+    provisional = float(plan["provisional_wbc_budget"])
+    fixed = {"duration": duration, "certificate.wbc_budget": provisional,
+             "certificate.wbc_instantaneous": float(plan.get("provisional_instantaneous",
+                                                             provisional))}
+    return _campaign(envelope, name or f"calibrate-{envelope.path.stem}", runs, fixed, True)
+
+
+def validation_campaign(envelope: Envelope, runs: int | None = None,
+                        duration: float | None = None, seed: int | None = None,
+                        name: str | None = None) -> Campaign:
+    """The validation's campaign: ``runs`` draws over the whole envelope with its own seed
+    (never the calibration's), each run certified (refused if outside the envelope)."""
+    plan = envelope.validation
+    seed = int(plan["seed"] if seed is None else seed)
+    if seed == int(envelope.calibration.get("seed", -1)):
+        from scenarios.campaign.spec import CampaignError
+
+        raise CampaignError(f"seed: {seed} is the calibration's; valid: any other seed")
+    rng = np.random.default_rng(seed)
+    duration = float(plan["duration"] if duration is None else duration)
+    count = int(plan["runs"] if runs is None else runs)
+    sets = []
+    while len(sets) < count:  # the excluded cells are not part of the envelope
+        params = _runs(envelope, 1, rng, duration, {}, corner=len(sets) % CORNER_EVERY == 0)[0]
+        if not envelope.is_excluded(params["tau"], params.get("walk.speed", 0.0)):
+            sets.append(params)
+    return _campaign(envelope, name or f"validate-{envelope.path.stem}", sets,
+                     {"duration": duration}, False)
+
+
+def corner_scenario(envelope: Envelope, tau: float, speed: float, budgets: dict[str, float]):
+    """The envelope's worst point for the certificate at (tau, speed): every magnitude at the
+    top of its range, the other fields at a value inside, the ``budgets`` declared
+    (``certificate.<key>``). The bounds grow with every magnitude, so if this point is
+    certifiable every point of the cell is."""
+    from scenarios import catalog, schema
+
+    params: dict = {}
+    for key, limit in envelope.certified.items():
+        if limit.choices is not None:
+            params[key] = limit.choices[0]
+        elif limit.low is not None and key not in NOT_MAGNITUDES:
+            params[key] = limit.high
+    params.update({"tau": tau, "walk.speed": speed, "duration": 1.0, "walk.steps": 1,
+                   **{f"certificate.{k}": v for k, v in budgets.items()}})
+    base = catalog.load("walk" if envelope.applies.get("walk.enabled") else "stand")
+    return schema.override(base, {**_base_fields(envelope), **params})

@@ -1,0 +1,172 @@
+"""Declared envelopes: a scenario of a family runs certified only inside its envelope; the
+calibration and validation samples stay inside it and never share a seed; a cell's budget
+follows the spread of its per-run maxima."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from scenarios import catalog, schema
+from scenarios.campaign.plans import calibration_campaign, validation_campaign
+from scenarios.campaign.spec import CampaignError, expand
+from scenarios.envelope import (
+    ENVELOPE_DIR,
+    Limit,
+    envelope_of,
+    judge,
+    load_envelope,
+    refuse_outside,
+)
+from scenarios.spec import ScenarioError
+from tools.envelope_budget import cell_budgets, gumbel_budget
+
+WALKING = ENVELOPE_DIR / "talos_walking.toml"
+
+
+def walk(**changes):
+    return schema.override(catalog.load("walk"), changes)
+
+
+def test_the_shipped_walks_are_inside_the_walking_envelope_and_standing_has_none():
+    for name in ("walk", "emergency-stop", "walk-all-disturbances"):
+        verdict = judge(catalog.load(name))
+        assert verdict.envelope.name == "talos-walking" and verdict.certified, verdict.outside
+    for name in ("stand", "lip-worst-case", "compliant-ground", "force-lag"):
+        verdict = judge(catalog.load(name))
+        assert verdict.envelope is None and not verdict.certified
+        assert "no declared envelope" in verdict.summary()["note"]
+
+
+@pytest.mark.parametrize(("changes", "message"), [
+    ({"tau": 0.005}, r"tau: 0\.005 outside the certified one of 0\.01, 0\.02"),
+    ({"walk.speed": 0.35}, r"walk\.speed: 0\.35 outside the certified \[0, 0\.3\]"),
+    ({"tau": 0.01}, r"cell tau=0\.01,speed<=0\.2 excluded from the envelope \(calibrated"),
+    ({"actuation.peak": 0.003}, r"actuation\.peak: 0\.003 outside the certified \[0, 0\.002\]"),
+    ({"walk.t_single": 0.6}, r"walk\.t_single: 0\.6 differs from the calibrated default 0\.8"),
+    ({"certificate.wbc_budget": 0.001}, r"certificate\.wbc_budget: 0\.001 differs"),
+    ({"gains.mode": "fixed"}, r"gains\.mode: 'fixed' outside the certified one of 'optimal'"),
+])
+def test_a_scenario_outside_is_refused_naming_the_field_and_the_certified_range(changes,
+                                                                                message):
+    verdict = judge(walk(**changes))
+    assert not verdict.certified
+    with pytest.raises(ScenarioError, match=message) as err:
+        refuse_outside(verdict)
+    assert "--uncertified" in str(err.value) and "talos_walking.toml" in str(err.value)
+
+
+def test_every_field_outside_is_listed_and_free_fields_are_not():
+    verdict = judge(walk(**{"tau": 0.005, "walk.speed": 0.4, "seed": 99, "name": "x",
+                            "record.rerun": False}))
+    assert [m.split(":")[0] for m in verdict.outside] == ["tau", "walk.speed"]
+
+
+def test_limits_admit_ranges_choices_and_any_with_rounding_slack():
+    assert Limit(0.0, 0.3).admits(0.3 + 1e-13) and not Limit(0.0, 0.3).admits(0.31)
+    assert not Limit(0.0, 0.3).admits(None)
+    assert Limit(choices=(0.01, 0.02)).admits(0.1 / 10) and not Limit(choices=(0.01,)).admits(0.02)
+    assert Limit(choices=(True,)).admits(True) and not Limit(choices=(True,)).admits(1)
+    assert Limit().admits(None) and Limit().admits(3.0)
+
+
+def test_a_malformed_envelope_is_refused_naming_the_key(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[applies]\nrobot = "talos"\n[certified]\n"walk.sped" = {low = 0, high = 1}\n')
+    with pytest.raises(ScenarioError, match=r"'walk\.sped' is not a scenario field"):
+        load_envelope(bad)
+    bad.write_text('[applies]\nrobot = "talos"\n[certified]\ntau = {low = 1}\n')
+    with pytest.raises(ScenarioError, match=r"certified\.tau: expected \{low"):
+        load_envelope(bad)
+    bad.write_text('[applies]\nrobot = "talos"\n')
+    with pytest.raises(ScenarioError, match=r"\[certified\] missing"):
+        load_envelope(bad)
+
+
+def test_the_calibration_sample_fills_every_cell_and_runs_uncertified():
+    envelope = load_envelope(WALKING)
+    campaign = calibration_campaign(envelope)
+    runs = expand(campaign)
+    per_cell = {}
+    for run in runs:
+        sc = run.scenario
+        per_cell.setdefault(envelope.cell(sc.tau, sc.walk.speed), []).append(sc)
+        # only the provisional budget puts it outside: every condition is certified
+        outside = judge(sc).outside
+        assert all(m.startswith("certificate.") for m in outside), outside
+    cells = {envelope.cell(t, s) for t in envelope.taus for s in envelope.speed_classes
+             if not envelope.is_excluded(t, s)}
+    assert set(per_cell) == cells
+    assert {len(v) for v in per_cell.values()} == {envelope.calibration["runs_per_cell"]}
+    assert campaign.uncertified
+    # corners: some runs carry every magnitude at its top
+    assert any(sc.actuation.peak == 0.002 and sc.model_error.peak == 0.002
+               and sc.delay.seconds == 0.02 for sc in per_cell["tau=0.01,speed<=0.1"])
+
+
+def test_the_validation_sample_is_inside_the_envelope_and_never_the_calibrations():
+    envelope = load_envelope(WALKING)
+    runs = expand(validation_campaign(envelope, runs=60))
+    assert all(judge(r.scenario).certified for r in runs)
+    calibration = {r.run_id for r in expand(calibration_campaign(envelope))}
+    assert not calibration & {r.run_id for r in runs}
+    stops = [r.scenario.walk.stop_at for r in runs]
+    assert any(s is None for s in stops) and any(s is not None for s in stops)
+    with pytest.raises(CampaignError, match="is the calibration's"):
+        validation_campaign(envelope, runs=5, seed=envelope.calibration["seed"])
+
+
+def test_a_gumbel_budget_covers_the_quantile_of_a_known_law_and_never_less_than_the_max():
+    rng = np.random.default_rng(0)
+    loc, scale = 0.002, 0.0003
+    maxima = stats.gumbel_r.rvs(loc, scale, size=400, random_state=rng)
+    fit = gumbel_budget(list(maxima), 1e-3)
+    truth = stats.gumbel_r.ppf(1 - 1e-3, loc, scale)
+    assert fit["budget"] == pytest.approx(truth, rel=0.1)  # 400 samples: a 10 % fit
+    assert fit["budget"] >= fit["largest"] == pytest.approx(maxima.max())
+    assert gumbel_budget([1.0] * 6, 1e-3)["budget"] == 1.0
+    with pytest.raises(ValueError, match="at least 5"):
+        gumbel_budget([1.0, 2.0, math.nan], 1e-3)
+
+
+def test_cell_budgets_group_runs_by_cell_and_ignore_failed_runs():
+    envelope = load_envelope(WALKING)
+    rows = []
+    for i in range(6):
+        for tau, speed in ((0.01, 0.1), (0.01, 0.25)):
+            rows.append({"status": "ok", "fell": False, "tau": tau, "walk.speed": speed,
+                         "wbc_error_max_m": 0.001 * (1 + i) * (2 if speed > 0.15 else 1),
+                         "between_impulse_max_m_s": 1e-5, "w_perp_max_m": 1e-6,
+                         "between_deviation_max_m": 0.02})
+    rows.append({**rows[0], "status": "error", "wbc_error_max_m": 1.0})
+    rows.append({**rows[0], "fell": True, "wbc_error_max_m": 1.0})
+    cells = cell_budgets(envelope, rows)
+    assert set(cells) == {"tau=0.01,speed<=0.1", "tau=0.01,speed<=0.3"}
+    slow, fast = cells["tau=0.01,speed<=0.1"], cells["tau=0.01,speed<=0.3"]
+    assert slow["runs"] == 6 and slow["zoh"] >= 0.006 and fast["zoh"] >= 0.012
+    assert slow["zoh"] < 0.05  # the failed rows' 1 m is not a measurement
+    assert slow["instantaneous"] == pytest.approx(0.01)
+
+
+def test_envelope_of_matches_the_family_only():
+    assert envelope_of(walk()).name == "talos-walking"
+    assert envelope_of(walk(robot="g1")) is None
+    assert envelope_of(catalog.load("stand")) is None
+
+
+def test_an_excluded_cell_is_outside_and_never_sampled(tmp_path):
+    text = WALKING.read_text() + (
+        '\n[[excluded]]\ncells = ["tau=0.02,speed<=0.3"]\nreason = "measured: too big"\n')
+    path = tmp_path / "cut.toml"
+    path.write_text(text)
+    envelope = load_envelope(path)
+    assert envelope.excluded["tau=0.02,speed<=0.3"] == "measured: too big"
+    assert envelope.is_excluded(0.02, 0.25) and not envelope.is_excluded(0.02, 0.2)
+    runs = expand(validation_campaign(envelope, runs=80))
+    assert not any(envelope.is_excluded(r.scenario.tau, r.scenario.walk.speed) for r in runs)
+    assert not any(envelope.is_excluded(r.scenario.tau, r.scenario.walk.speed)
+                   for r in expand(calibration_campaign(envelope)))
+    path.write_text(WALKING.read_text() + '\n[[excluded]]\ncells = ["tau=0.3"]\nreason = "x"\n')
+    with pytest.raises(ScenarioError, match=r"'tau=0\.3' is not a cell"):
+        load_envelope(path)

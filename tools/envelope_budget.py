@@ -1,0 +1,122 @@
+"""Calibrate an envelope's WBC budget: one cell per certified tau and speed class.
+
+The calibration campaign (``scenarios.campaign.plans.calibration_campaign``) runs every cell's
+sample with a provisional budget; from each run it keeps the per-run maxima of
+
+- ``zoh``: the realised input's error seen by the discrete dynamics (added to u_peak, 3.36);
+- ``impulse``: the integral over a period of the realised cCoP's departure from the period's
+  input [m s] (the 1 ms check, ``controller.intersample``);
+- ``w_perp``: the residual orthogonal to B;
+- ``deviation``: the largest 1 ms departure (recorded; half of it is the instantaneous budget).
+
+A cell's budget for each is the larger of its largest per-run maximum and the (1 - exceedance)
+quantile of a Gumbel law fitted to the per-run maxima (the law of a maximum): a fresh run of
+the cell exceeds it with probability about ``exceedance`` if the fit holds, and validation on
+another sample says whether it does. The margin (budget / largest measured) is thus set by
+the spread of the per-run maxima, not by a constant.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+from scipy import stats
+
+from scenarios.envelope import Envelope
+
+__all__ = ["MEASURES", "cell_budgets", "corner_check", "gumbel_budget", "write_envelope_budget"]
+
+# budget entry -> the campaign row's per-run maximum
+MEASURES = {"zoh": "wbc_error_max_m", "impulse": "between_impulse_max_m_s",
+            "w_perp": "w_perp_max_m", "deviation": "between_deviation_max_m"}
+MIN_RUNS = 5
+
+
+def gumbel_budget(maxima: list[float], exceedance: float) -> dict[str, float]:
+    """The budget of one measure from its per-run maxima: max(largest, Gumbel quantile)."""
+    x = np.asarray([m for m in maxima if math.isfinite(m)], dtype=float)
+    if x.size < MIN_RUNS:
+        raise ValueError(f"runs: {x.size} usable runs in a cell; valid: at least {MIN_RUNS}")
+    largest = float(x.max())
+    if np.ptp(x) == 0.0:
+        return {"budget": largest, "largest": largest, "loc": largest, "scale": 0.0}
+    loc, scale = stats.gumbel_r.fit(x)
+    quantile = float(stats.gumbel_r.ppf(1.0 - exceedance, loc, scale))
+    return {"budget": max(largest, quantile), "largest": largest, "loc": float(loc),
+            "scale": float(scale), "quantile": quantile}
+
+
+def cell_budgets(envelope: Envelope, rows: list[dict]) -> dict[str, dict]:
+    """Each cell's budgets from the calibration campaign's rows (``results.parquet`` form)."""
+    exceedance = float(envelope.calibration["exceedance"])
+    by_cell: dict[str, list[dict]] = defaultdict(list)
+    for row in rows:
+        if row["status"] != "ok" or row.get("fell"):
+            continue
+        by_cell[envelope.cell(float(row["tau"]), float(row["walk.speed"]))].append(row)
+    cells = {}
+    for key, members in sorted(by_cell.items()):
+        fits = {name: gumbel_budget([float(r[col]) for r in members], exceedance)
+                for name, col in MEASURES.items()}
+        cells[key] = {
+            "zoh": fits["zoh"]["budget"], "impulse": fits["impulse"]["budget"],
+            "w_perp": fits["w_perp"]["budget"],
+            "instantaneous": 0.5 * fits["deviation"]["budget"],
+            "runs": len(members), "fits": fits,
+            "margin": {k: f["budget"] / f["largest"] if f["largest"] > 0 else 1.0
+                       for k, f in fits.items()}}
+    return cells
+
+
+def corner_check(envelope: Envelope, key: str, cell: dict) -> dict:
+    """Is the cell certifiable at the envelope's corner (every magnitude at its top, the
+    fastest speed of the class) with its calibrated budget? The certificate's binding
+    constraint and its slack [m] (``scenarios.requirements.assess``)."""
+    from scenarios.campaign.plans import corner_scenario
+    from scenarios.requirements import assess
+
+    tau = float(key.split(",")[0].split("=")[1])
+    speed = float(key.split("<=")[1]) if "<=" in key else 0.0
+    speed = min(speed, envelope.certified["walk.speed"].high) if "walk.speed" in \
+        envelope.certified else speed
+    scenario = corner_scenario(envelope, tau, speed, {
+        "wbc_budget": cell["zoh"], "wbc_instantaneous": cell["instantaneous"],
+        "w_perp": cell["w_perp"], "wbc_impulse": cell["impulse"]})
+    found = assess(scenario)
+    binding = found.binding
+    return {"certifiable": bool(binding.slack > 0.0), "binding": binding.what,
+            "axis": binding.axis, "slack": float(binding.slack), "limit": float(binding.limit),
+            "pc_bound_m": float(found.bounds["pc"])}
+
+
+def write_envelope_budget(envelope: Envelope, robot: str, rows: list[dict],
+                          campaign_dir: Path) -> dict:
+    """Write the envelope's cells into ``wbc/budgets/<robot>.json`` (``envelopes``), with the
+    envelope's hash, the sample (size, seed, refused, fell) and the campaign's directory."""
+    from wbc.budget import budget, update_budget
+
+    cells = cell_budgets(envelope, rows)
+    for key, cell in cells.items():
+        cell["corner"] = corner_check(envelope, key, cell)
+    statuses = defaultdict(int)
+    for row in rows:
+        statuses[row["status"]] += 1
+    table = {
+        "envelope_file": envelope.path.name,
+        "envelope_sha256": hashlib.sha256(envelope.path.read_bytes()).hexdigest(),
+        "calibration_key": envelope.calibration_key,
+        "sample": {"runs": len(rows), "seed": envelope.calibration["seed"],
+                   "runs_per_cell": envelope.calibration["runs_per_cell"],
+                   "duration_s": envelope.calibration["duration"],
+                   "provisional_wbc_budget_m": envelope.calibration["provisional_wbc_budget"],
+                   "exceedance": envelope.calibration["exceedance"],
+                   "statuses": dict(statuses), "fell": sum(bool(r.get("fell")) for r in rows),
+                   "campaign": str(campaign_dir)},
+        "cells": cells}
+    old = budget(robot).get("envelopes", {})
+    update_budget(robot, {"envelopes": {**old, envelope.name: table}})
+    return table
