@@ -21,6 +21,7 @@ from controller.models import CoMModel, Gains
 from scenarios import schema
 from scenarios.runlog.mcap import STATUS_TOPIC, McapContents, read_contents
 from scenarios.runlog.rundir import final_dir
+from scenarios.runlog.series import unit_of
 from scenarios.runlog.ticks import FEEDBACK_TOPIC, FeedbackTick, axis_arrays, read_feedback
 from scenarios.runner import SCENARIO_METADATA, source_bounds
 from scenarios.spec import AXES
@@ -184,8 +185,6 @@ def check(run_dir: str | Path) -> dict[str, CheckResult]:
     return {run_dir.name: check_run(run_dir)}
 
 
-# the unit of each variable's error and bound; Z is the gauge of the error state in the mRPI set
-UNITS = {"c": "m", "cdot": "m/s", "xi": "m", "pc": "m", "pc_des": "m", "Z": "1"}
 LEGEND = ("max error and bound in the unit shown; utilisation = max error / bound; Z: gauge of "
           "the error state in Z (<= 1 inside, eqs. 4.45-4.67)")
 
@@ -195,7 +194,7 @@ def print_table(variables: dict, assumption_violations: int) -> None:
     print(f"{'variable':<10}{'unit':>5}{'max error':>13}{'bound':>13}{'utilisation':>13}"
           f"{'violations':>12}")
     for key, v in variables.items():
-        unit = UNITS.get(key.split("@")[0].rsplit("_", 1)[0], "")
+        unit = unit_of(key)
         print(f"{key:<10}{unit:>5}{v['max_error']:>13.6g}{v['bound']:>13.6g}"
               f"{v['utilisation']:>13.3f}{v['violations']:>12d}")
     print(f"assumption violations: {assumption_violations}")

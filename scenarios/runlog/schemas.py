@@ -84,10 +84,11 @@ SCHEMAS: dict[str, dict[str, Any]] = {
         "swing_force_max": _num("largest normal force on a sole the WBC modelled as swing [N]"),
     }),
     "/mpc": _obj("one re-plan of the walking MPC", {
+        "t": _num("simulated time of the re-plan [s]"),
         "status": {"type": "string", "description": "QP status"},
         "feasible": {"type": "boolean", "description": "a plan within the tightened supports"},
         "cause": {"type": "string", "description": "why not feasible, or empty"},
-        "solve_us": _num("solve time [us]")}),
+        "solve_us": _num("solve time [us]")}, optional=("t",)),
     "/supports": _obj("support rectangles of the stance feet at a re-plan", {
         "t": _num("simulated time [s]"),
         "nominal": _arr("the soles [m]", POLYGON),

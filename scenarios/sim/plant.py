@@ -264,7 +264,8 @@ def _steps(sim: MujocoRun, stats: _Stats, wbc_log: WbcLog, n_steps: int, stop_at
             sim.gait.replan(t, _estimate(sim, k), robot)
             stats.mpc_us.append(1e6 * (time.perf_counter() - t0))
             plan = sim.gait.plan
-            sim.mcap.write("/mpc", t, {"status": plan.status, "feasible": bool(plan.feasible),
+            sim.mcap.write("/mpc", t, {"t": t, "status": plan.status,
+                                       "feasible": bool(plan.feasible),
                                        "cause": plan.cause or "", "solve_us": plan.solve_us},
                            raw=True)
             _log_supports(sim, t)
