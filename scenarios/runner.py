@@ -181,7 +181,7 @@ def _linear_tick(ctx: RunContext, i: int, axis_logs: dict) -> FeedbackTick:
 def run_linear(ctx: RunContext, out: Path, mcap: McapLog, progress: Progress,
                stop: StopRequest | None = None) -> dict:
     """The exact linear plant, both axes (controller.linear); ``stop`` ends it at a tick."""
-    wall = time.perf_counter()
+    wall = progress.start()
     axis_logs = {}
     for axis in AXES:
         inj = Injected(**ctx.injected[axis])

@@ -152,13 +152,13 @@ class MujocoRun:
 class _Stats:
     """Per-step timings [us] and realisation errors [m], preallocated for the whole run."""
 
-    def __init__(self, n_steps: int):
+    def __init__(self, n_steps: int, wall: float):
         self.per_step = np.zeros((5, n_steps + 1))
         self.steps = 0  # filled columns
         self.mpc_us: list[float] = []  # one per MPC re-plan
         self.fell = False
         self.interrupted = False
-        self.wall = time.perf_counter()
+        self.wall = wall  # the loop's start, the progress bar's too (the same factor)
         self.sim_time = 0.0
 
     def record(self, k: int, wbc_us: float, tick_us: float, mj_us: float, log_us: float,
@@ -226,7 +226,7 @@ def run_mujoco(ctx, out: Path, mcap: McapLog, progress: Progress, stop=None) -> 
     """
     sim = MujocoRun(ctx, mcap, progress)
     sim.stop = stop
-    stats = _Stats(ctx.n_ticks * sim.tau_ticks)
+    stats = _Stats(ctx.n_ticks * sim.tau_ticks, progress.start())
     error = ""
     try:
         _loop(sim, stats)
