@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import subprocess
 import sys
 import time
@@ -12,7 +13,7 @@ from pathlib import Path
 import robots
 from scenarios import catalog, exits, schema
 
-__all__ = ["add_commands", "run_scenario"]
+__all__ = ["add_commands", "has_display", "run_scenario", "web_url"]
 
 
 def run_scenario(name_or_path: str, out: str | None, quiet: bool, overrides: dict,
@@ -126,9 +127,16 @@ def add_commands(sub) -> None:
     p.add_argument("run_dir", type=Path, help="the run's --out (or its .incomplete directory)")
     p.add_argument("--force", action="store_true", help="replace an existing run directory")
     p.set_defaults(func=_recover)
-    p = sub.add_parser("view", help="open a run's recording in the Rerun viewer",
-                       epilog=exits.EPILOG)
-    p.add_argument("run_dir", type=Path)
+    p = sub.add_parser("view", help="open a run's recording in the Rerun viewer (native, or "
+                       "the web viewer when there is no display)",
+                       epilog=f"{exits.EPILOG}. Example: boundwalk view logs/stand-<stamp> "
+                       "--web (then open the printed URL; Ctrl-C stops the server)")
+    p.add_argument("run_dir", type=Path, help="a run directory (holding recording.rrd)")
+    p.add_argument("--web", action="store_true", help="serve the web viewer and print its URL "
+                   "(the default when no display is found)")
+    p.add_argument("--web-port", type=int, default=9090, help="web viewer's HTTP port")
+    p.add_argument("--grpc-port", type=int, default=9876,
+                   help="port of the gRPC server the web viewer reads the recording from")
     p.set_defaults(func=_view)
 
 
@@ -157,9 +165,36 @@ def _recover(args: argparse.Namespace) -> int:
     return exits.OK
 
 
+def has_display() -> bool:
+    """Whether a native window can open: on Linux an X11 or Wayland display must be named
+    (without one Rerun fails with a raw windowing error); elsewhere assumed."""
+    if not sys.platform.startswith("linux"):
+        return True
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def web_url(web_port: int, grpc_port: int) -> str:
+    """The web viewer's address with the recording's server in it (what Rerun itself logs)."""
+    return (f"http://127.0.0.1:{web_port}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc_port}"
+            "%2Fproxy")
+
+
 def _view(args: argparse.Namespace) -> int:
     rrd = args.run_dir / "recording.rrd"
     if not rrd.exists():
         print(f"boundwalk: no recording at {rrd}", file=sys.stderr)
         return exits.BAD_INPUT
-    return subprocess.call([str(Path(sys.executable).parent / "rerun"), str(rrd)])
+    rerun = str(Path(sys.executable).parent / "rerun")
+    if not args.web and has_display():
+        return subprocess.call([rerun, str(rrd)])
+    if not args.web:
+        print("no display found (DISPLAY and WAYLAND_DISPLAY unset): serving the web viewer")
+    print(f"web viewer: {web_url(args.web_port, args.grpc_port)}\n(from another machine: "
+          f"ssh -L {args.web_port}:127.0.0.1:{args.web_port} -L {args.grpc_port}:127.0.0.1:"
+          f"{args.grpc_port} <this host>, then open the same URL; Ctrl-C stops the server)",
+          flush=True)
+    try:
+        return subprocess.call([rerun, "--web-viewer", "--web-viewer-port", str(args.web_port),
+                                "--port", str(args.grpc_port), str(rrd)])
+    except KeyboardInterrupt:  # how a server is stopped: not a failure
+        return exits.OK
