@@ -166,6 +166,7 @@ def _add_run_commands(sub) -> None:
     # imported here so that `boundwalk bounds` does not load MuJoCo and matplotlib
     from scenarios.campaign import add_commands as add_sweep
     from scenarios.commands import add_commands
+    from scenarios.compare import add_commands as add_compare
     from scenarios.figures.report import add_commands as add_report
     from scenarios.figures.thesis import add_commands as add_figures
     from scenarios.requirements_cli import add_commands as add_requirements
@@ -175,6 +176,7 @@ def _add_run_commands(sub) -> None:
     add_report(sub)
     add_requirements(sub)
     add_sweep(sub)
+    add_compare(sub)
 
 
 def main(argv: list[str] | None = None) -> int:
