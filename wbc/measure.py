@@ -93,6 +93,33 @@ def total_contact_force(robot) -> np.ndarray:
     return np.einsum("n,nji,nj->i", sign, con.frame[:n].reshape(n, 3, 3), f_local)
 
 
+def true_cop(robot) -> np.ndarray:
+    """True centre of pressure (2,) m of the floor's contact forces, last forward pass: the
+    normal-force-weighted mean of the contact points (the floor is the plane z = 0); NaN when
+    nothing touches. It differs from the realised cCoP by the height and angular-momentum
+    terms of eq. 3.9 (part of n), which is why both are logged.
+
+    Vectorised over the contacts as :func:`total_contact_force` (elliptic cones; others go
+    through mj_contactForce).
+    """
+    m, d = robot.mj_model, robot.mj_data
+    n = d.ncon
+    if m.opt.cone != mujoco.mjtCone.mjCONE_ELLIPTIC:
+        found = contact_forces(robot)
+        fz = np.array([f[2] for _, _, f in found])
+        pts = np.array([p[:2] for _, p, _ in found]).reshape(-1, 2)
+    else:
+        con = d.contact
+        floor = (con.geom[:n, 0] == robot.mj_floor_geom) | (con.geom[:n, 1] == robot.mj_floor_geom)
+        rows = con.efc_address[:n, None] + np.arange(3)
+        sign = np.where(con.geom[:n, 0] == robot.mj_floor_geom, 1.0, -1.0)
+        f_world = np.einsum("n,nji,nj->ni", sign, con.frame[:n].reshape(n, 3, 3),
+                            d.efc_force[rows])
+        fz, pts = f_world[floor, 2], con.pos[:n][floor, :2]
+    total = fz.sum()
+    return pts.T @ fz / total if total > 0 else np.full(2, np.nan)
+
+
 def external_force(robot) -> np.ndarray:
     """Total external force (3,) N on the robot but gravity: contacts + xfrc_applied, world.
 

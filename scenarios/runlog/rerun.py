@@ -13,7 +13,8 @@ Entities, on the ``sim_time`` duration timeline, each series labelled with its u
 - ``budget/``: the back-computed disturbance against u^_peak and the WBC's realisation error
   against its budget (the two assumptions of the certificate);
 - ``wbc/``, ``mpc/``: the QP's status (fallback, feet in contact, mode changes), solve and tick
-  times, the 1 ms commanded and realised cCoP; the MPC's feasibility, status and solve time.
+  times, the 1 ms commanded and realised cCoP beside the true CoP (their difference: the
+  height and angular-momentum terms of eq. 3.9); the MPC's feasibility, status and solve time.
 
 A blueprint arranges them in tabs (:mod:`scenarios.runlog.rerun_layout`).
 """
@@ -179,9 +180,14 @@ def _log_wbc(rec: rr.RecordingStream, msgs: dict) -> bool:
         cmd = np.array([v for m in wbc for v in m["pc_cmd"]]) - np.array(
             [v for m in wbc for v in m["n"]])
         real = np.array([v for m in wbc for v in m["pc_realised"]])
+        cop = np.array([v for m in wbc for v in m["cop"]]) if all("cop" in m for m in wbc) \
+            else None  # logs before the true CoP was
         for j, axis in enumerate(AXES):
             _series(rec, f"wbc/ccop_{axis}/asked", t, cmd[:, j], "cCoP asked, p_cmd - n^ [m]")
             _series(rec, f"wbc/ccop_{axis}/realised", t, real[:, j], "cCoP realised [m]")
+            if cop is not None:
+                _series(rec, f"wbc/ccop_{axis}/true_cop", t, cop[:, j], "true CoP [m]",
+                        [120, 120, 120])
     mpc = [m for m in msgs.get("/mpc", []) if "t" in m]  # logs before the field have no time
     if mpc:
         t = [m["t"] for m in mpc]
@@ -268,7 +274,7 @@ def log_run(rec: rr.RecordingStream, run_dir: Path) -> None:
                         ("wbc/tick_time", "WBC tick time [us]"),
                         ("wbc/fallback", "fallback [1]"),
                         ("wbc/feet_in_contact", "feet in stance [1]")]
-        views["wbc"] += [(f"wbc/ccop_{a}", f"1 ms cCoP {a}: asked and realised [m]")
+        views["wbc"] += [(f"wbc/ccop_{a}", f"1 ms cCoP {a}: asked, realised, true CoP [m]")
                          for a in AXES]
         views["text"] = [("wbc/mode", "WBC mode changes")]
     if walking and any("t" in m for m in msgs.get("/mpc", [])):

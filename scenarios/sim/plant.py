@@ -28,7 +28,7 @@ from scenarios.runlog.ticks import FEEDBACK_TOPIC, AxisTick, FeedbackTick, Injec
 from scenarios.sim.gaits import StandingGait, WalkingGait, sole_centre, support_box
 from scenarios.spec import AXES
 from wbc import WBCCommand, WholeBodyController
-from wbc.measure import realised_ccop, soles_only, true_com
+from wbc.measure import realised_ccop, soles_only, true_com, true_cop
 
 FALL_HEIGHT_RATIO = 0.7  # base below 70 % of its standing height: fallen
 SETTLE_S = 0.5  # s: after a reset the soles are not yet pressed into the floor
@@ -295,6 +295,7 @@ def _steps(sim: MujocoRun, stats: _Stats, wbc_log: WbcLog, n_steps: int, stop_at
         # kinematics pass before the step gave the same numbers bit for bit); p_c still of t
         x_step = sim.states(recompute=False)
         sim.pc_last = realised_ccop(robot)
+        cop = true_cop(robot)  # the same forward pass: the forces of step k
         cop_err = float(np.abs(sim.pc_last - (p_wbc - n_now)).max())
         if (k + 1 + sim.delay_ticks) % sim.tau_ticks == 0:
             sim.sensed[k + 1 + sim.delay_ticks] = sim.states()
@@ -302,7 +303,7 @@ def _steps(sim: MujocoRun, stats: _Stats, wbc_log: WbcLog, n_steps: int, stop_at
         t3 = time.perf_counter()
         if (k + 1) % pose_every == 0:
             _log_poses(sim, stats.sim_time)
-        wbc_log.add(stats.sim_time, out, p_cmd, n_now, sim.pc_last, contact.stance, x_step)
+        wbc_log.add(stats.sim_time, out, p_cmd, n_now, sim.pc_last, cop, contact.stance, x_step)
         if (k + 1) % sim.tau_ticks == 0:
             wbc_log.flush(sim.mcap)
             _log_contact(sim, stats.sim_time)
@@ -337,19 +338,20 @@ def _force_loop(sim: MujocoRun, p_cmd: np.ndarray) -> np.ndarray:
 
 
 class WbcLog:
-    """The WBC's per-step status, times, commanded and realised cCoP, and the true state (2, n)
-    at the step's start t - h, written as one /wbc message per feedback period (arrays, one
-    entry per 1 ms step, t its end)."""
+    """The WBC's per-step status, times, commanded and realised cCoP, the true CoP, and the true
+    state (2, n) at the step's start t - h, written as one /wbc message per feedback period
+    (arrays, one entry per 1 ms step, t its end)."""
 
-    FIELDS = ("t", "status", "qp_us", "tick_us", "pc_cmd", "n", "pc_realised", "stance", "x")
+    FIELDS = ("t", "status", "qp_us", "tick_us", "pc_cmd", "n", "pc_realised", "cop", "stance",
+              "x")
 
     def __init__(self):
         self.rows: dict[str, list] = {f: [] for f in self.FIELDS}
 
-    def add(self, t, out, p_cmd, n_now, pc, stance, x) -> None:
+    def add(self, t, out, p_cmd, n_now, pc, cop, stance, x) -> None:
         for name, value in zip(self.FIELDS, (t, out.status, out.qp_solve_us, out.tick_us,
                                              p_cmd.tolist(), n_now.tolist(), pc.tolist(),
-                                             stance, x.tolist()), strict=True):
+                                             cop.tolist(), stance, x.tolist()), strict=True):
             self.rows[name].append(value)
 
     def flush(self, mcap: McapLog) -> None:

@@ -216,7 +216,8 @@ def test_the_recording_has_every_entity_over_the_run(runs):
         for var in ("c", "cdot"):
             expect[f"/states/{var}_{axis}/true"] = (0.0, last_tick)
             expect[f"/states/{var}_{axis}/reference"] = (0.0, last_tick)
-        expect[f"/wbc/ccop_{axis}/realised"] = (0.001, DURATION)
+        for part in ("asked", "realised", "true_cop"):
+            expect[f"/wbc/ccop_{axis}/{part}"] = (0.001, DURATION)
     for name in ("qp_solve_time", "tick_time", "fallback", "feet_in_contact"):
         expect[f"/wbc/{name}"] = (0.001, DURATION)
     for name in ("solve_time", "feasible"):
@@ -251,5 +252,6 @@ def test_the_recordings_series_are_labelled_with_units(runs):
     assert labels["/errors/pc_y/bound_upper"] == "+bound [m]"
     assert labels["/wbc/qp_solve_time"] == "QP solve time [us]"
     assert labels["/disturbances/actuation/x/value"] == "a^ [m]"
+    assert labels["/wbc/ccop_y/true_cop"] == "true CoP [m]"
     unlabelled = [p for p, name in labels.items() if not re.search(r"\[[^\]]+\]$", name)]
     assert unlabelled == []

@@ -26,3 +26,26 @@ def test_total_contact_force_matches_mj_contact_force():
         np.testing.assert_allclose(measure.external_force(robot), pushed, rtol=1e-9, atol=1e-9)
         checked += robot.mj_data.ncon > 0
     assert checked > 300
+
+
+def test_true_cop_is_the_normal_force_weighted_mean_of_the_contact_points():
+    robot = robots.load("talos")
+    robot.reset()
+    ctrl = WholeBodyController(robot)
+    lo = hi = None
+    for k in range(300):
+        c, _ = measure.true_com(robot)
+        offset = 0.02 * np.array([np.sin(0.05 * k), np.cos(0.07 * k)])
+        robot.mj_data.ctrl[:] = ctrl.step(WBCCommand(p_c_cmd=c[:2] + offset)).tau
+        mujoco.mj_step(robot.mj_model, robot.mj_data)
+        contacts = measure.contact_forces(robot)  # mj_contactForce, contact by contact
+        fz = np.array([f[2] for _, _, f in contacts])
+        points = np.array([p[:2] for _, p, _ in contacts])
+        expected = (points * fz[:, None]).sum(axis=0) / fz.sum()
+        np.testing.assert_allclose(measure.true_cop(robot), expected, rtol=1e-9, atol=1e-12)
+        lo = points.min(axis=0) if lo is None else np.minimum(lo, points.min(axis=0))
+        hi = points.max(axis=0) if hi is None else np.maximum(hi, points.max(axis=0))
+        cop = measure.true_cop(robot)
+        assert np.all(cop >= points.min(axis=0) - 1e-12) and np.all(cop <= points.max(axis=0)
+                                                                    + 1e-12)
+    assert np.all(hi - lo > 0.05)  # the contacts spanned the soles: a real check of the mean
