@@ -30,6 +30,7 @@ import rerun as rr
 import robots
 from controller.models import dcm
 from scenarios import schema
+from scenarios.runlog.frames import world_poses
 from scenarios.runlog.mcap import read_mcap
 from scenarios.runlog.rerun_layout import blueprint
 from scenarios.runlog.rundir import final_dir
@@ -207,8 +208,9 @@ def _log_footsteps(rec: rr.RecordingStream, msgs: dict) -> None:
                     recursive=False))
 
 
-def _log_meshes(rec: rr.RecordingStream, robot_name: str) -> None:
-    """Each visual mesh once (static), in its body's frame at its compiled geom pose."""
+def _log_meshes(rec: rr.RecordingStream, robot_name: str) -> set[str]:
+    """Each visual mesh once (static), in its body's frame at its compiled geom pose; the
+    bodies that carry one."""
     robot = robots.load(robot_name)
     m = robot.mj_model
     for v in robot.visual_meshes:
@@ -221,24 +223,21 @@ def _log_meshes(rec: rr.RecordingStream, robot_name: str) -> None:
         rec.log(path, rr.Mesh3D(vertex_positions=m.mesh_vert[va:va + vn],
                                 triangle_indices=m.mesh_face[fa:fa + fn],
                                 albedo_factor=[0.75, 0.75, 0.8]), static=True)
+    return {v.body for v in robot.visual_meshes}
 
 
 def _log_robot(rec: rr.RecordingStream, msgs: dict, scenario: Scenario) -> None:
     """Meshes (static, per body) and their moving frames from the /tf FrameTransforms."""
     if msgs.get("/tf"):
-        _log_meshes(rec, scenario.robot)
-    by_body: dict[str, list] = {}
-    for tf in msgs.get("/tf", []):
-        t = tf["timestamp"]["sec"] + 1e-9 * tf["timestamp"]["nsec"]
-        tr, q = tf["translation"], tf["rotation"]
-        by_body.setdefault(tf["child_frame_id"], []).append(
-            (t, tr["x"], tr["y"], tr["z"], q["x"], q["y"], q["z"], q["w"]))
-    for body, rows in by_body.items():  # one column batch per body: fast for long runs
-        a = np.array(rows)
-        rec.send_columns(f"world/robot/{body}",
-                         indexes=[rr.TimeColumn(TIMELINE, duration=a[:, 0])],
-                         columns=rr.Transform3D.columns(translation=a[:, 1:4],
-                                                        quaternion=a[:, 4:8]))
+        bodies = _log_meshes(rec, scenario.robot)
+        # /tf is the URDF's tree (parent link -> child link) since the log has the URDF; before,
+        # every body's pose in world
+        poses = world_poses(msgs["/tf"])
+        for body in bodies & set(poses):  # one column batch per body: fast for long runs
+            t, pos, quat = poses[body]
+            rec.send_columns(f"world/robot/{body}",
+                             indexes=[rr.TimeColumn(TIMELINE, duration=t)],
+                             columns=rr.Transform3D.columns(translation=pos, quaternion=quat))
     for s in msgs.get("/supports", []):
         rec.set_time(TIMELINE, duration=s["t"])
         for name, color in (("nominal", [90, 90, 90]), ("tightened", [220, 40, 40])):

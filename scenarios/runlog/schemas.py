@@ -108,6 +108,10 @@ SCHEMAS: dict[str, dict[str, Any]] = {
         "model": {"type": "string", "description": "CoM model: pcc, px or pdxp"},
         "omega": _num("natural frequency [1/s]"),
         "gamma": {"type": ["number", "null"], "description": "CoP lag (pdxp) [1/s]"}}),
+    "/robot_description": _obj("the URDF the models were built from (std_msgs/String's "
+                               "layout, what Foxglove's 3D panel reads; frame ids of /tf are "
+                               "its link names)", {
+        "data": {"type": "string", "description": "URDF XML, meshes as file:// URIs"}}),
     "/status": _obj("how the run ended (its last message)", {
         "status": {"enum": ["complete", "interrupted", "crashed", "killed"]},
         "ticks": {"type": "integer", "description": "feedback ticks logged"},
@@ -147,5 +151,7 @@ def schema_for(topic: str) -> dict[str, Any]:
     new channel still logs; the tests name it)."""
     if topic == "/tf":
         return FRAME_TRANSFORM_SCHEMA
-    title = f"boundwalk{topic.replace('/', '.')}"
+    # Foxglove's URDF layer matches a description topic by this schema name
+    title = "std_msgs/String" if topic == "/robot_description" else \
+        f"boundwalk{topic.replace('/', '.')}"
     return {"title": title, **SCHEMAS.get(topic, {"type": "object"})}

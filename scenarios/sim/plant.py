@@ -21,7 +21,9 @@ import numpy as np
 import robots
 from controller.feedback import SmithFeedback
 from controller.models import dcm
+from robots.urdf import urdf_text
 from scenarios.progress import Progress
+from scenarios.runlog.frames import DESCRIPTION_TOPIC, FrameTree, viewer_urdf
 from scenarios.runlog.mcap import McapLog
 from scenarios.runlog.summary import write_summary
 from scenarios.runlog.ticks import FEEDBACK_TOPIC, AxisTick, FeedbackTick, Injection
@@ -105,8 +107,9 @@ class MujocoRun:
         # true states sensed delay_ticks before each feedback tick, by the tick's step index
         self.sensed = {k: state for k in range(0, self.delay_ticks + 1, self.tau_ticks)}
         self.gait = self._gait(state)
-        self.pose_bodies = self.mesh_bodies()
-        self.pose_names = [self.robot.mj_model.body(b).name for b in self.pose_bodies]
+        self.urdf = urdf_text(self.robot.config)
+        m = self.robot.mj_model
+        self.frames = FrameTree(self.urdf, {m.body(b).name: b for b in range(m.nbody)})
         self.logs = [AxisLog() for _ in AXES]
         self.stop = None  # a StopRequest, polled at each feedback tick
 
@@ -121,11 +124,6 @@ class MujocoRun:
         m = self.robot.mj_model
         free = int(np.flatnonzero(m.jnt_type == mujoco.mjtJoint.mjJNT_FREE)[0])
         return int(m.jnt_bodyid[free])
-
-    def mesh_bodies(self) -> list[int]:
-        """Bodies that carry a visual mesh (their poses go to /tf)."""
-        m = self.robot.mj_model
-        return sorted({m.body(v.body).id for v in self.robot.visual_meshes})
 
     def states(self, recompute: bool = True) -> np.ndarray:
         """Both axes' state (2, n); ``recompute=False`` reads the CoM the last forward pass left
@@ -226,6 +224,7 @@ def run_mujoco(ctx, out: Path, mcap: McapLog, progress: Progress, stop=None) -> 
     """
     sim = MujocoRun(ctx, mcap, progress)
     sim.stop = stop
+    _log_poses(sim, 0.0)
     stats = _Stats(ctx.n_ticks * sim.tau_ticks, progress.start())
     error = ""
     try:
@@ -424,11 +423,15 @@ def _write_feedback(sim: MujocoRun, i: int) -> None:
 
 
 def _log_poses(sim: MujocoRun, t: float) -> None:
+    """/tf: the URDF tree's moving transforms (world to root, each moving joint), and at t = 0
+    the URDF itself and its fixed joints (scenarios.runlog.frames)."""
     data = sim.robot.mj_data
-    pos = data.xpos[sim.pose_bodies].tolist()
-    quat = data.xquat[sim.pose_bodies].tolist()
-    for name, p, (w, x, y, z) in zip(sim.pose_names, pos, quat, strict=True):
-        sim.mcap.frame_transform(t, "world", name, p, (x, y, z, w))
+    if t == 0.0:
+        sim.mcap.write(DESCRIPTION_TOPIC, 0.0, {"data": viewer_urdf(sim.urdf)}, raw=True)
+        for parent, child, p, q in sim.frames.static():
+            sim.mcap.frame_transform(0.0, parent, child, p, q)
+    for parent, child, p, q in sim.frames.moving_transforms(data.xpos, data.xquat):
+        sim.mcap.frame_transform(t, parent, child, p, q)
 
 
 def _log_supports(sim: MujocoRun, t: float) -> None:
