@@ -2,8 +2,9 @@
 
 ``logs/<run>/`` holds ``scenario.toml`` (the resolved scenario, ``scenarios.schema``),
 ``data.mcap`` (:mod:`scenarios.runlog.mcap`: per feedback tick a :class:`FeedbackTick`, per 1 ms
-the WBC status, MPC plans, supports, body poses), ``recording.rrd`` (:mod:`scenarios.runlog.rerun`,
-derived from data.mcap) and ``summary.json`` (:mod:`scenarios.runlog.summary`).
+the WBC status, MPC plans, supports, the URDF and its frame tree, :mod:`scenarios.runlog.frames`),
+``recording.rrd`` (:mod:`scenarios.runlog.rerun`, derived from data.mcap) and ``summary.json``
+(:mod:`scenarios.runlog.summary`).
 """
 
 from scenarios.runlog.mcap import McapLog, jsonable, read_mcap
