@@ -186,7 +186,7 @@ def _view(args: argparse.Namespace) -> int:
         return exits.BAD_INPUT
     rerun = str(Path(sys.executable).parent / "rerun")
     if not args.web and has_display():
-        return subprocess.call([rerun, str(rrd)])
+        return _viewer_exit(subprocess.call([rerun, str(rrd)]))
     if not args.web:
         print("no display found (DISPLAY and WAYLAND_DISPLAY unset): serving the web viewer")
     print(f"web viewer: {web_url(args.web_port, args.grpc_port)}\n(from another machine: "
@@ -194,7 +194,19 @@ def _view(args: argparse.Namespace) -> int:
           f"{args.grpc_port} <this host>, then open the same URL; Ctrl-C stops the server)",
           flush=True)
     try:
-        return subprocess.call([rerun, "--web-viewer", "--web-viewer-port", str(args.web_port),
-                                "--port", str(args.grpc_port), str(rrd)])
+        return _viewer_exit(subprocess.call([rerun, "--web-viewer", "--web-viewer-port",
+                                             str(args.web_port), "--port", str(args.grpc_port),
+                                             str(rrd)]))
     except KeyboardInterrupt:  # how a server is stopped: not a failure
         return exits.OK
+
+
+def _viewer_exit(code: int) -> int:
+    """The viewer's failure (a port in use, no window) as a bad input, never exit 1 (which
+    says the controller failed)."""
+    if code:
+        print(f"boundwalk: the Rerun viewer exited with code {code} (its message is above; "
+              "--web serves it in a browser instead, --web-port/--grpc-port pick free ports)",
+              file=sys.stderr)
+        return exits.BAD_INPUT
+    return exits.OK

@@ -54,6 +54,15 @@ def test_with_a_display_view_opens_the_native_viewer_unless_web_is_asked(started
     assert "no display found" not in out and "http://127.0.0.1:9090/" in out
 
 
+def test_a_viewer_that_fails_is_a_bad_input_not_a_controller_failure(started, monkeypatch,
+                                                                      capsys):
+    run_dir, _ = started
+    monkeypatch.setattr(commands.subprocess, "call", lambda argv: 1)  # e.g. the port is taken
+    assert cli(["view", str(run_dir), "--web"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "exited with code 1" in err
+
+
 class Clock:
     def __init__(self):
         self.now = 0.0
