@@ -30,7 +30,7 @@ def draw_compare(runs: list, path: Path) -> Path:
 
 def compare_figure(runs: list) -> plt.Figure:
     """The figure: panel ``<var>_<axis> [unit]`` per variable and axis, in each a run's error
-    (the first line of the run's colour) and its +- bound."""
+    (the first line of the run's colour) and its +- bound (the Z gauge: its upper bound 1)."""
     keys = list(dict.fromkeys(s.key for run in runs for s in run.series))
     axes = list(dict.fromkeys(s.axis for run in runs for s in run.series))
     fig, grid = plt.subplots(len(keys), len(axes), figsize=(6.5 * len(axes), 2.2 * len(keys)),
@@ -38,8 +38,7 @@ def compare_figure(runs: list) -> plt.Figure:
     for i, key in enumerate(keys):
         for j, axis in enumerate(axes):
             ax = grid[i, j]
-            top = 0.0
-            unit = ""
+            top, unit, one_sided = 0.0, "", False
             for n, run in enumerate(runs):
                 colour = COLOURS[n % len(COLOURS)]
                 for s in run.series:
@@ -49,12 +48,13 @@ def compare_figure(runs: list) -> plt.Figure:
                     util = np.nanmax(np.abs(s.value)) / s.bound if s.bound > 0 else np.nan
                     ax.plot(s.t, s.value, color=colour, lw=0.9,
                             label=f"{run.label}: max/bound {util:.3f}")
-                    ax.hlines([s.bound, -s.bound], s.t[0], s.t[-1], colors=colour, lw=0.9,
-                              linestyles="--")
+                    bounds = [s.bound] if s.one_sided else [s.bound, -s.bound]
+                    ax.hlines(bounds, s.t[0], s.t[-1], colors=colour, lw=0.9, linestyles="--")
                     top = max(top, s.bound, float(np.nanmax(np.abs(s.value))))
+                    one_sided = s.one_sided
             ax.set_title(f"{key}_{axis} [{unit}]", fontsize=9)
             if top > 0:
-                ax.set_ylim(-1.15 * top, 1.15 * top)
+                ax.set_ylim(-0.05 * top if one_sided else -1.15 * top, 1.15 * top)
             ax.grid(alpha=0.3)
             ax.legend(fontsize=7, loc="lower left", ncols=len(runs), framealpha=0.6)
     for ax in grid[-1]:

@@ -61,11 +61,13 @@ def _series(rec: rr.RecordingStream, path: str, times, values, label: str,
     rec.log(path, lines, static=True)
 
 
-def _band(rec: rr.RecordingStream, base: str, times, bound: float, label: str) -> None:
+def _band(rec: rr.RecordingStream, base: str, times, bound: float, label: str,
+          lower: bool = True) -> None:
     """+- bound as two constant series beside a value (the band it must stay inside)."""
     ones = np.ones(len(times))
     _series(rec, f"{base}/bound_upper", times, bound * ones, f"+{label}", BAND)
-    _series(rec, f"{base}/bound_lower", times, -bound * ones, f"-{label}", BAND)
+    if lower:
+        _series(rec, f"{base}/bound_lower", times, -bound * ones, f"-{label}", BAND)
 
 
 def _log_bounded(rec: rr.RecordingStream, root: str, series: list[Series], what: str,
@@ -76,7 +78,7 @@ def _log_bounded(rec: rr.RecordingStream, root: str, series: list[Series], what:
         base = f"{root}/{s.name}"
         _series(rec, f"{base}/{what}", s.t, s.value, f"{s.name} {what} [{s.unit}]")
         if s.bound > 0:
-            _band(rec, base, s.t, s.bound, f"{bound_label} [{s.unit}]")
+            _band(rec, base, s.t, s.bound, f"{bound_label} [{s.unit}]", not s.one_sided)
         views.append((base, f"{s.name} [{s.unit}]"))
     return views
 

@@ -45,6 +45,11 @@ class Series:
     def name(self) -> str:
         return f"{self.key}_{self.axis}"
 
+    @property
+    def one_sided(self) -> bool:
+        """The Z gauge is >= 0 (Z is symmetric about 0): only its upper bound means anything."""
+        return self.key == "Z"
+
 
 def certificate_from_record(cert: dict) -> Certificate:
     """The :class:`Certificate` of a log's own /certificate record (what the run used)."""

@@ -125,7 +125,9 @@ def test_the_figure_draws_each_error_against_its_runs_bound(runs):
             assert len(error) in (round(DURATION / 0.01), round(DURATION / 0.01) + 1)
             assert np.max(np.abs(error)) == pytest.approx(v["max_error"], rel=1e-9)
             bounds = sorted({round(seg[0][1], 15) for seg in ax.collections[n].get_segments()})
-            assert bounds == pytest.approx([-v["bound"], v["bound"]], rel=1e-9)
+            # the Z gauge is >= 0: its band is its upper bound only
+            expected = [v["bound"]] if key.startswith("Z_") else [-v["bound"], v["bound"]]
+            assert bounds == pytest.approx(expected, rel=1e-9)
 
 
 def test_compare_exits_like_check(runs, tmp_path, capsys):
@@ -205,7 +207,7 @@ def test_the_recording_has_every_entity_over_the_run(runs):
     expect = {}
     for axis in ("x", "y"):
         for var in ("c", "cdot", "xi", "pc", "Z"):
-            for part in ("error", "bound_upper", "bound_lower"):
+            for part in ("error", "bound_upper", "bound_lower")[:2 if var == "Z" else 3]:
                 end = last_tick if var == "pc" else DURATION  # an input per period, a state
                 expect[f"/errors/{var}_{axis}/{part}"] = (0.0, end)  # at each period's ends
         for source in ("actuation", "model_error", "estimation_c", "estimation_cdot"):
@@ -228,6 +230,7 @@ def test_the_recording_has_every_entity_over_the_run(runs):
         assert path in got, path
         assert got[path] == pytest.approx((first, last), abs=1e-6), path
     assert got["/wbc/mode"][0] == pytest.approx(0.001)  # the first stance, then each change
+    assert "/errors/Z_x/bound_lower" not in got  # the gauge is >= 0
     assert any(p.startswith("/world/robot/") for p in got)
     reader = rr.chunk.RrdReader(walk / "recording.rrd")
     (blueprint,) = reader.blueprints()
