@@ -225,7 +225,8 @@ def write_rrd(runs: list[RunView], out: Path) -> Path:
         done = subprocess.run([str(Path(sys.executable).parent / "rerun"), "rrd", "merge",
                                *parts, "-o", str(out)], capture_output=True, text=True)
         if done.returncode:
-            raise CompareError(f"rerun rrd merge: {done.stderr.strip().splitlines()[-1:]}")
+            last = (done.stderr.strip().splitlines() or ["no message"])[-1]
+            raise CompareError(f"rerun rrd merge failed (exit {done.returncode}): {last}")
     return out
 
 
