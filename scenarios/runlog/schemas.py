@@ -61,11 +61,12 @@ SCHEMAS: dict[str, dict[str, Any]] = {
         "pc_cmd": _arr("cCoP handed to the WBC, incl. a^ [m]", XY),
         "n": _arr("model error n^ applied [m]", XY),
         "pc_realised": _arr("realised cCoP [m]", XY),
+        "cop": _arr("true CoP of the floor's normal forces [m] (NaN: no contact)", XY),
         "stance": _arr("feet in contact", {"type": "array", "items": {"type": "string"}}),
         "x": _arr("true state of both axes at the step's start, model coordinates "
                   "[m, m/s] (the 1 ms check between samples, scenarios.between)",
                   _arr("one step: x, y", _arr("one axis's state", {"type": "number"}))),
-    }, optional=("x",)),
+    }, optional=("x", "cop")),
     "/contact": _obj("walking's contact events since the last message", {
         "t": _num("simulated time [s]"),
         "touch_downs": _arr("soles detected landing from their contact force", _obj(
@@ -84,10 +85,11 @@ SCHEMAS: dict[str, dict[str, Any]] = {
         "swing_force_max": _num("largest normal force on a sole the WBC modelled as swing [N]"),
     }),
     "/mpc": _obj("one re-plan of the walking MPC", {
+        "t": _num("simulated time of the re-plan [s]"),
         "status": {"type": "string", "description": "QP status"},
         "feasible": {"type": "boolean", "description": "a plan within the tightened supports"},
         "cause": {"type": "string", "description": "why not feasible, or empty"},
-        "solve_us": _num("solve time [us]")}),
+        "solve_us": _num("solve time [us]")}, optional=("t",)),
     "/supports": _obj("support rectangles of the stance feet at a re-plan", {
         "t": _num("simulated time [s]"),
         "nominal": _arr("the soles [m]", POLYGON),
@@ -106,6 +108,10 @@ SCHEMAS: dict[str, dict[str, Any]] = {
         "model": {"type": "string", "description": "CoM model: pcc, px or pdxp"},
         "omega": _num("natural frequency [1/s]"),
         "gamma": {"type": ["number", "null"], "description": "CoP lag (pdxp) [1/s]"}}),
+    "/robot_description": _obj("the URDF the models were built from (std_msgs/String's "
+                               "layout, what Foxglove's 3D panel reads; frame ids of /tf are "
+                               "its link names)", {
+        "data": {"type": "string", "description": "URDF XML, meshes as file:// URIs"}}),
     "/status": _obj("how the run ended (its last message)", {
         "status": {"enum": ["complete", "interrupted", "crashed", "killed"]},
         "ticks": {"type": "integer", "description": "feedback ticks logged"},
@@ -145,5 +151,7 @@ def schema_for(topic: str) -> dict[str, Any]:
     new channel still logs; the tests name it)."""
     if topic == "/tf":
         return FRAME_TRANSFORM_SCHEMA
-    title = f"boundwalk{topic.replace('/', '.')}"
+    # Foxglove's URDF layer matches a description topic by this schema name
+    title = "std_msgs/String" if topic == "/robot_description" else \
+        f"boundwalk{topic.replace('/', '.')}"
     return {"title": title, **SCHEMAS.get(topic, {"type": "object"})}

@@ -21,14 +21,16 @@ import numpy as np
 import robots
 from controller.feedback import SmithFeedback
 from controller.models import dcm
+from robots.urdf import urdf_text
 from scenarios.progress import Progress
+from scenarios.runlog.frames import DESCRIPTION_TOPIC, FrameTree, viewer_urdf
 from scenarios.runlog.mcap import McapLog
 from scenarios.runlog.summary import write_summary
 from scenarios.runlog.ticks import FEEDBACK_TOPIC, AxisTick, FeedbackTick, Injection
 from scenarios.sim.gaits import StandingGait, WalkingGait, sole_centre, support_box
 from scenarios.spec import AXES
 from wbc import WBCCommand, WholeBodyController
-from wbc.measure import realised_ccop, soles_only, true_com
+from wbc.measure import realised_ccop, soles_only, true_com, true_cop
 
 FALL_HEIGHT_RATIO = 0.7  # base below 70 % of its standing height: fallen
 SETTLE_S = 0.5  # s: after a reset the soles are not yet pressed into the floor
@@ -105,8 +107,9 @@ class MujocoRun:
         # true states sensed delay_ticks before each feedback tick, by the tick's step index
         self.sensed = {k: state for k in range(0, self.delay_ticks + 1, self.tau_ticks)}
         self.gait = self._gait(state)
-        self.pose_bodies = self.mesh_bodies()
-        self.pose_names = [self.robot.mj_model.body(b).name for b in self.pose_bodies]
+        self.urdf = urdf_text(self.robot.config)
+        m = self.robot.mj_model
+        self.frames = FrameTree(self.urdf, {m.body(b).name: b for b in range(m.nbody)})
         self.logs = [AxisLog() for _ in AXES]
         self.stop = None  # a StopRequest, polled at each feedback tick
 
@@ -121,11 +124,6 @@ class MujocoRun:
         m = self.robot.mj_model
         free = int(np.flatnonzero(m.jnt_type == mujoco.mjtJoint.mjJNT_FREE)[0])
         return int(m.jnt_bodyid[free])
-
-    def mesh_bodies(self) -> list[int]:
-        """Bodies that carry a visual mesh (their poses go to /tf)."""
-        m = self.robot.mj_model
-        return sorted({m.body(v.body).id for v in self.robot.visual_meshes})
 
     def states(self, recompute: bool = True) -> np.ndarray:
         """Both axes' state (2, n); ``recompute=False`` reads the CoM the last forward pass left
@@ -152,13 +150,13 @@ class MujocoRun:
 class _Stats:
     """Per-step timings [us] and realisation errors [m], preallocated for the whole run."""
 
-    def __init__(self, n_steps: int):
+    def __init__(self, n_steps: int, wall: float):
         self.per_step = np.zeros((5, n_steps + 1))
         self.steps = 0  # filled columns
         self.mpc_us: list[float] = []  # one per MPC re-plan
         self.fell = False
         self.interrupted = False
-        self.wall = time.perf_counter()
+        self.wall = wall  # the loop's start, the progress bar's too (the same factor)
         self.sim_time = 0.0
 
     def record(self, k: int, wbc_us: float, tick_us: float, mj_us: float, log_us: float,
@@ -226,7 +224,8 @@ def run_mujoco(ctx, out: Path, mcap: McapLog, progress: Progress, stop=None) -> 
     """
     sim = MujocoRun(ctx, mcap, progress)
     sim.stop = stop
-    stats = _Stats(ctx.n_ticks * sim.tau_ticks)
+    _log_poses(sim, 0.0)
+    stats = _Stats(ctx.n_ticks * sim.tau_ticks, progress.start())
     error = ""
     try:
         _loop(sim, stats)
@@ -264,7 +263,8 @@ def _steps(sim: MujocoRun, stats: _Stats, wbc_log: WbcLog, n_steps: int, stop_at
             sim.gait.replan(t, _estimate(sim, k), robot)
             stats.mpc_us.append(1e6 * (time.perf_counter() - t0))
             plan = sim.gait.plan
-            sim.mcap.write("/mpc", t, {"status": plan.status, "feasible": bool(plan.feasible),
+            sim.mcap.write("/mpc", t, {"t": t, "status": plan.status,
+                                       "feasible": bool(plan.feasible),
                                        "cause": plan.cause or "", "solve_us": plan.solve_us},
                            raw=True)
             _log_supports(sim, t)
@@ -294,6 +294,7 @@ def _steps(sim: MujocoRun, stats: _Stats, wbc_log: WbcLog, n_steps: int, stop_at
         # kinematics pass before the step gave the same numbers bit for bit); p_c still of t
         x_step = sim.states(recompute=False)
         sim.pc_last = realised_ccop(robot)
+        cop = true_cop(robot)  # the same forward pass: the forces of step k
         cop_err = float(np.abs(sim.pc_last - (p_wbc - n_now)).max())
         if (k + 1 + sim.delay_ticks) % sim.tau_ticks == 0:
             sim.sensed[k + 1 + sim.delay_ticks] = sim.states()
@@ -301,7 +302,7 @@ def _steps(sim: MujocoRun, stats: _Stats, wbc_log: WbcLog, n_steps: int, stop_at
         t3 = time.perf_counter()
         if (k + 1) % pose_every == 0:
             _log_poses(sim, stats.sim_time)
-        wbc_log.add(stats.sim_time, out, p_cmd, n_now, sim.pc_last, contact.stance, x_step)
+        wbc_log.add(stats.sim_time, out, p_cmd, n_now, sim.pc_last, cop, contact.stance, x_step)
         if (k + 1) % sim.tau_ticks == 0:
             wbc_log.flush(sim.mcap)
             _log_contact(sim, stats.sim_time)
@@ -336,19 +337,20 @@ def _force_loop(sim: MujocoRun, p_cmd: np.ndarray) -> np.ndarray:
 
 
 class WbcLog:
-    """The WBC's per-step status, times, commanded and realised cCoP, and the true state (2, n)
-    at the step's start t - h, written as one /wbc message per feedback period (arrays, one
-    entry per 1 ms step, t its end)."""
+    """The WBC's per-step status, times, commanded and realised cCoP, the true CoP, and the true
+    state (2, n) at the step's start t - h, written as one /wbc message per feedback period
+    (arrays, one entry per 1 ms step, t its end)."""
 
-    FIELDS = ("t", "status", "qp_us", "tick_us", "pc_cmd", "n", "pc_realised", "stance", "x")
+    FIELDS = ("t", "status", "qp_us", "tick_us", "pc_cmd", "n", "pc_realised", "cop", "stance",
+              "x")
 
     def __init__(self):
         self.rows: dict[str, list] = {f: [] for f in self.FIELDS}
 
-    def add(self, t, out, p_cmd, n_now, pc, stance, x) -> None:
+    def add(self, t, out, p_cmd, n_now, pc, cop, stance, x) -> None:
         for name, value in zip(self.FIELDS, (t, out.status, out.qp_solve_us, out.tick_us,
                                              p_cmd.tolist(), n_now.tolist(), pc.tolist(),
-                                             stance, x.tolist()), strict=True):
+                                             cop.tolist(), stance, x.tolist()), strict=True):
             self.rows[name].append(value)
 
     def flush(self, mcap: McapLog) -> None:
@@ -421,11 +423,15 @@ def _write_feedback(sim: MujocoRun, i: int) -> None:
 
 
 def _log_poses(sim: MujocoRun, t: float) -> None:
+    """/tf: the URDF tree's moving transforms (world to root, each moving joint), and at t = 0
+    the URDF itself and its fixed joints (scenarios.runlog.frames)."""
     data = sim.robot.mj_data
-    pos = data.xpos[sim.pose_bodies].tolist()
-    quat = data.xquat[sim.pose_bodies].tolist()
-    for name, p, (w, x, y, z) in zip(sim.pose_names, pos, quat, strict=True):
-        sim.mcap.frame_transform(t, "world", name, p, (x, y, z, w))
+    if t == 0.0:
+        sim.mcap.write(DESCRIPTION_TOPIC, 0.0, {"data": viewer_urdf(sim.urdf)}, raw=True)
+        for parent, child, p, q in sim.frames.static():
+            sim.mcap.frame_transform(0.0, parent, child, p, q)
+    for parent, child, p, q in sim.frames.moving_transforms(data.xpos, data.xquat):
+        sim.mcap.frame_transform(t, parent, child, p, q)
 
 
 def _log_supports(sim: MujocoRun, t: float) -> None:
