@@ -208,7 +208,13 @@ class RobustWalkingMPC(QPAssembly):
         between feet a whole step apart (measured on TALOS at 0.2 m/s: the MPC is infeasible and
         the robot falls from 0.6 of the single support on), but the next step can land beside the
         other foot (v_cmd = 0), where it can. The foot in the air then lands where planned: moving
-        its target mid-swing jumps the swing reference and slams the sole into the floor."""
+        its target mid-swing jumps the swing reference and slams the sole into the floor.
+
+        A second stop changes nothing: the first one's last step stands. (The walk's own end is
+        a stop at its last lift-off; an emergency stop later in that step used to add a step the
+        walk never takes, and the MPC went infeasible: 5 of 540 envelope runs.)"""
+        if self.stopped:
+            return
         self.stopped = True
         self.v_cmd = np.zeros(2)
         ph = self.timing.phase_at(t)

@@ -4,7 +4,7 @@ the validation's (the whole envelope afresh, other seeds).
 Each certified field is drawn independently per run: a range uniformly (rounded to the quantum
 its field needs: 1 ms for times, 0.01 m/s for speeds, 0.1 mm for magnitudes), a list of choices
 uniformly, ``"any"`` (the emergency stop) as no stop for half of the runs and a uniform instant
-of the run for the other half. One run in four is a corner: every magnitude at the top of its
+of the run for the other half. One run in four (the calibration's ``corner_every``) is a corner: every magnitude at the top of its
 range (the largest disturbances, the fastest walk of its cell, the longest delay), the events
 that dominate the WBC's error (touch-downs at speed, stops) being kept random. The base of both
 is the envelope's family with the fields of the catalogue's ``walk`` left at their defaults.
@@ -51,12 +51,12 @@ def _draw(key: str, limit: Limit, rng: np.random.Generator, corner: bool, durati
 
 
 def _runs(envelope: Envelope, count: int, rng: np.random.Generator, duration: float,
-          fixed: dict, corner: bool | None = None) -> list[dict]:
+          fixed: dict, corner: bool | None = None, every: int = CORNER_EVERY) -> list[dict]:
     """``count`` parameter sets over the certified fields, ``fixed`` fields held; one in
-    ``CORNER_EVERY`` a corner unless ``corner`` says."""
+    ``every`` a corner unless ``corner`` says."""
     runs = []
     for i in range(count):
-        corner_run = i % CORNER_EVERY == 0 if corner is None else corner
+        corner_run = i % every == 0 if corner is None else corner
         params = {key: fixed[key] if key in fixed else
                   _draw(key, limit, rng, corner_run, duration)
                   for key, limit in envelope.certified.items() if key != "duration"}
@@ -87,6 +87,8 @@ def calibration_campaign(envelope: Envelope, name: str | None = None) -> Campaig
     plan = envelope.calibration
     rng = np.random.default_rng(plan["seed"])
     duration = float(plan["duration"])
+    # the corners set a cell's largest errors: the calibration may sample them more often
+    every = int(plan.get("corner_every", CORNER_EVERY))
     speed = envelope.certified.get("walk.speed")
     runs = []
     for tau in envelope.taus:
@@ -98,11 +100,12 @@ def calibration_campaign(envelope: Envelope, name: str | None = None) -> Campaig
             if top is not None:
                 cell_limit = Limit(low, min(top, speed.high))
                 low = top + 0.01
-            sets = _runs(envelope, int(plan["runs_per_cell"]), rng, duration, {"tau": tau})
+            sets = _runs(envelope, int(plan["runs_per_cell"]), rng, duration, {"tau": tau},
+                         every=every)
             for i, params in enumerate(sets):
                 if top is not None:
                     params["walk.speed"] = _draw("walk.speed", cell_limit, rng,
-                                                 i % CORNER_EVERY == 0, duration)
+                                                 i % every == 0, duration)
             runs += sets
     provisional = float(plan["provisional_wbc_budget"])
     fixed = {"duration": duration, "certificate.wbc_budget": provisional,

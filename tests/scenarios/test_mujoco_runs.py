@@ -218,3 +218,15 @@ def test_touch_down_is_detected_from_the_contact_and_no_swing_sole_carries_load(
         assert -0.03 < e["time_error"] < gaits.LATE_MAX
     # the lifting sole's first swing step included: what the WBC did not model stays small
     assert max(m["swing_force_max"] for m in msgs["/contact"]) < 60.0
+
+
+def test_an_emergency_stop_late_in_the_walks_last_step_comes_to_rest(tmp_path):
+    """A one-step walk stopped at 0.9 of its single support: before the fix the stop added a
+    step the walk never took, and the MPC went infeasible (errors 10-60x their bounds)."""
+    out = tmp_path / "late-stop"
+    summary = run(short("walk", 3.0, **{"walk.steps": 1, "walk.stop_at": 1.22,
+                                         "delay.seconds": 0.01, "record.rerun": False}),
+                  out, quiet=True)
+    assert summary["solver_failures"] == {"wbc": 0, "mpc": 0}, summary["solver_failures"]
+    assert summary["passed"] and not summary["fell"] and summary["at_rest"]["dcm_in_support"]
+    assert summary["steps"] == 1
