@@ -19,6 +19,8 @@ from wbc.qp import ModeQP
 from wbc.state import WholeBodyState
 from wbc.types import SIDES, SwingTarget, WBCCommand, WBCConfig, WBCOutput
 
+FAST_PATH = "FAST_PATH"  # WBCOutput.qp_status of a tick solved by wbc.kkt (no ProxQP call)
+
 
 def _mode_key(stance) -> tuple[str, ...]:
     key = tuple(s for s in SIDES if s in stance)
@@ -31,6 +33,8 @@ class WholeBodyController:
     """Whole-body QP controller of `robot` (a robots.Robot), run at every MuJoCo step.
 
     Usage: out = controller.step(WBCCommand(p_c_cmd=...)); robot.mj_data.ctrl[:] = out.tau.
+    `fast_path` counts the ticks whose equality-constrained optimum held every inequality (the
+    exact optimum, no ProxQP call: wbc.kkt), `proxqp_solves` the others (ProxQP, the fallback);
     `failures` counts the ticks whose QP did not return PROXQP_SOLVED with a finite result;
     `limited_solves` the ticks solved with the torque-limit rows (a limit bound, or the problem
     without them had no solution; wbc.qp);
@@ -57,7 +61,9 @@ class WholeBodyController:
                       for k in (SIDES, SIDES[:1], SIDES[1:])}
         self.kp_fb, self.kd_fb = pd_gains(robot)
         self.failures, self.ticks = 0, 0
-        self.limited_solves = 0  # ticks solved with the torque rows (see wbc.qp)
+        self.fast_path = 0  # ticks solved by the equality-constrained KKT system (wbc.kkt)
+        self.proxqp_solves = 0  # ticks where an inequality bound: ProxQP (the fallback)
+        self.limited_solves = 0  # of those, ticks solved with the torque rows (see wbc.qp)
         self._tau_prev: np.ndarray | None = None
         self._stance_prev: tuple[str, ...] = SIDES
         self._hold: dict[str, SwingTarget] = {}
@@ -94,6 +100,17 @@ class WholeBodyController:
         if self.cfg.compiled:
             self._warm_up()
 
+    def reset_counts(self) -> None:
+        """Zero the tick counters (ticks, fast_path, proxqp_solves, limited_solves, failures)."""
+        self.ticks = self.fast_path = self.proxqp_solves = self.limited_solves = 0
+        self.failures = 0
+
+    def counts(self) -> dict[str, int]:
+        """The tick counters since the last reset_counts: how each tick was solved."""
+        return {"ticks": self.ticks, "fast_path": self.fast_path,
+                "fallback": self.proxqp_solves, "torque_limited": self.limited_solves,
+                "failures": self.failures}
+
     def _warm_up(self) -> None:
         """Compile (or load from numba's cache) the kernels for these exact array types now, so
         that the first control tick does not pay for it (~3 s the first time on a machine)."""
@@ -117,12 +134,18 @@ class WholeBodyController:
         mode = self.modes[key]
         a_com = self._build(mode, cmd)
         t1 = time.perf_counter()
-        ok, qp_status, iters = mode.solve_free()
-        tau = self._torques(mode) if ok else None
-        if not ok or self._excess > 0.0:  # a torque row is active, or no solution: whole QP
-            self.limited_solves += 1
-            ok, qp_status, iters = mode.solve()
-            tau = self._torques(mode) if ok else tau
+        if mode.solve_fast():  # no inequality binds: the KKT solution is the optimum
+            self.fast_path += 1
+            ok, qp_status, iters = True, FAST_PATH, 0
+            tau = self._torques(mode)
+        else:
+            self.proxqp_solves += 1
+            ok, qp_status, iters = mode.solve_free()
+            tau = self._torques(mode) if ok else None
+            if not ok or self._excess > 0.0:  # a torque row is active, or no solution: whole QP
+                self.limited_solves += 1
+                ok, qp_status, iters = mode.solve()
+                tau = self._torques(mode) if ok else tau
         t2 = time.perf_counter()
         self.ticks += 1
         if ok:

@@ -9,10 +9,16 @@ order) and the world-frame force (3,) N at each of the 4 corners of each stance 
     inequality f_min <= f_z <= f_max, |f_x|, |f_y| <= mu f_z        (5 rows per corner)
                -tau_max <= (M vdot + nle - J_c^T f)_act + D (qdot + h vdot)_act <= tau_max
 
-The torque rows are rarely active, and they are most of the inequality rows, so each tick first
-solves the problem without them (`solve_free`); only when the resulting torques leave their
-limits does the controller solve the whole problem (`solve`). Both are the same strictly convex
-problem whenever the torque rows are inactive at the first solution, so nothing is approximated.
+Most ticks no inequality binds, and then the optimum is the equality-constrained one: each tick
+first solves the KKT system directly and checks every inequality row (`solve_fast`, wbc.kkt). If
+one is violated, ProxQP solves the problem without the torque rows (`solve_free`), which are
+rarely active and most of the inequality rows; only when the resulting torques leave their limits
+does the controller solve the whole problem (`solve`). Each is the same strictly convex problem
+whenever the rows it leaves out are inactive at its solution, so nothing is approximated.
+
+The buffers handed to ProxQP start on 64-byte boundaries: its AVX2/AVX512 builds returned
+different last bits for the same problem depending on where numpy's allocator had put the
+arrays (issue 16), which made two runs of one scenario differ.
 """
 
 from __future__ import annotations
@@ -20,7 +26,19 @@ from __future__ import annotations
 import numpy as np
 from proxsuite import proxqp
 
+from wbc import kkt
 from wbc.types import SIDES
+
+ALIGN = 64  # bytes: an AVX512 register, and a cache line
+KKT_TOL = 1e-9  # N (force rows) or N m (torque rows) granted to the inequality rows by solve_fast
+
+
+def aligned_zeros(*shape: int) -> np.ndarray:
+    """Zero float64 array of `shape`, C-contiguous, its data on an ALIGN-byte boundary."""
+    size = int(np.prod(shape)) * 8
+    raw = np.zeros(size + ALIGN, dtype=np.uint8)
+    start = -raw.ctypes.data % ALIGN
+    return raw[start:start + size].view(np.float64).reshape(shape)
 
 
 def friction_rows(mu: float) -> np.ndarray:
@@ -42,16 +60,18 @@ class ModeQP:
         self.n, self.n_eq = nv + self.nf, 6 + 6 * len(self.stance)
         self.n_fric = 20 * len(self.stance)
         self.n_in = self.n_fric + nu
-        self.H, self.g = np.zeros((self.n, self.n)), np.zeros(self.n)
-        self.A, self.b = np.zeros((self.n_eq, self.n)), np.zeros(self.n_eq)
-        self.C = np.zeros((self.n_in, self.n))
-        self.l, self.u = np.zeros(self.n_in), np.zeros(self.n_in)
+        self.H, self.g = aligned_zeros(self.n, self.n), aligned_zeros(self.n)
+        self.A, self.b = aligned_zeros(self.n_eq, self.n), aligned_zeros(self.n_eq)
+        # C[:n_fric], l[:n_fric], u[:n_fric] (solve_free) are prefix views: aligned too
+        self.C = aligned_zeros(self.n_in, self.n)
+        self.l, self.u = aligned_zeros(self.n_in), aligned_zeros(self.n_in)
         self._friction(cfg)
         # the whole problem is used on few ticks, so its previous result may be seconds old: it
         # starts from ProxQP's equality-constrained initial guess instead of warm-starting
         self.qp = _Workspace(self.n, self.n_eq, self.n_in, cfg, warm=False)
         self.qp_free = _Workspace(self.n, self.n_eq, self.n_fric, cfg, warm=True)
         self.x = np.zeros(self.n)
+        self.kkt = kkt.KKTBuffers(self.n, nv, self.n_eq)
 
     def _friction(self, cfg) -> None:
         """Constant rows of the friction pyramids and normal-force bounds (world, flat ground)."""
@@ -67,6 +87,12 @@ class ModeQP:
         """Upper bound N of the 4 corner normal forces of stance sole `side`."""
         i = self.stance.index(side)
         self.u[20 * i:20 * (i + 1):5] = per_corner
+
+    def solve_fast(self) -> bool:
+        """x <- the equality-constrained optimum; True if it satisfies every inequality row
+        (torque rows included) to KKT_TOL, i.e. it is the whole problem's optimum (wbc.kkt)."""
+        return kkt.kkt_solve(self.H, self.g, self.A, self.b, self.C, self.l, self.u, KKT_TOL,
+                             self.kkt, self.x) == kkt.ACCEPTED
 
     def solve(self) -> tuple[bool, str, int]:
         """Solve the whole problem; x <- solution. Returns (ok, ProxQP status name,

@@ -142,7 +142,7 @@ class MujocoRun:
             p = c0[:2] + 2.0 * (c[:2] - c0[:2] + cdot[:2] / self.model.omega)
             self.robot.mj_data.ctrl[:] = self.wbc.step(WBCCommand(p_c_cmd=p)).tau
             mujoco.mj_step(self.robot.mj_model, self.robot.mj_data)
-        self.wbc.failures = 0
+        self.wbc.reset_counts()
 
     def fell(self) -> bool:
         z = float(self.robot.mj_data.xpos[self.base_body][2])
@@ -190,6 +190,8 @@ class _Stats:
                        "wbc_solve_us_median": float(np.median(self.column("wbc_us"))),
                        "mpc_solve_us_median": float(np.median(self.mpc_us or [0.0])),
                        "tick_us_median": float(np.median(self.column("tick_us"))),
+                       # how the WBC ticks were solved: wbc.kkt's fast path or ProxQP
+                       "wbc_solves": sim.wbc.counts(),
                        "mujoco_step_us_median": float(np.median(self.column("mj_us"))),
                        "logging_us_mean": float(np.mean(self.column("log_us"))),
                        "wall_s": wall,
