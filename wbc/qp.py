@@ -15,30 +15,17 @@ one is violated, ProxQP solves the problem without the torque rows (`solve_free`
 rarely active and most of the inequality rows; only when the resulting torques leave their limits
 does the controller solve the whole problem (`solve`). Each is the same strictly convex problem
 whenever the rows it leaves out are inactive at its solution, so nothing is approximated.
-
-The buffers handed to ProxQP start on 64-byte boundaries: its AVX2/AVX512 builds returned
-different last bits for the same problem depending on where numpy's allocator had put the
-arrays (issue 16), which made two runs of one scenario differ.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from proxsuite import proxqp
 
+from controller.qp_backend import proxqp
 from wbc import kkt
 from wbc.types import SIDES
 
-ALIGN = 64  # bytes: an AVX512 register, and a cache line
 KKT_TOL = 1e-9  # N (force rows) or N m (torque rows) granted to the inequality rows by solve_fast
-
-
-def aligned_zeros(*shape: int) -> np.ndarray:
-    """Zero float64 array of `shape`, C-contiguous, its data on an ALIGN-byte boundary."""
-    size = int(np.prod(shape)) * 8
-    raw = np.zeros(size + ALIGN, dtype=np.uint8)
-    start = -raw.ctypes.data % ALIGN
-    return raw[start:start + size].view(np.float64).reshape(shape)
 
 
 def friction_rows(mu: float) -> np.ndarray:
@@ -60,11 +47,10 @@ class ModeQP:
         self.n, self.n_eq = nv + self.nf, 6 + 6 * len(self.stance)
         self.n_fric = 20 * len(self.stance)
         self.n_in = self.n_fric + nu
-        self.H, self.g = aligned_zeros(self.n, self.n), aligned_zeros(self.n)
-        self.A, self.b = aligned_zeros(self.n_eq, self.n), aligned_zeros(self.n_eq)
-        # C[:n_fric], l[:n_fric], u[:n_fric] (solve_free) are prefix views: aligned too
-        self.C = aligned_zeros(self.n_in, self.n)
-        self.l, self.u = aligned_zeros(self.n_in), aligned_zeros(self.n_in)
+        self.H, self.g = np.zeros((self.n, self.n)), np.zeros(self.n)
+        self.A, self.b = np.zeros((self.n_eq, self.n)), np.zeros(self.n_eq)
+        self.C = np.zeros((self.n_in, self.n))
+        self.l, self.u = np.zeros(self.n_in), np.zeros(self.n_in)
         self._friction(cfg)
         # the whole problem is used on few ticks, so its previous result may be seconds old: it
         # starts from ProxQP's equality-constrained initial guess instead of warm-starting

@@ -9,9 +9,9 @@ failure (the LP finds no slack needed).
 from __future__ import annotations
 
 import numpy as np
-from proxsuite import proxqp
 from scipy.optimize import linprog
 
+from controller.qp_backend import proxqp
 from controller.walking.assemble import BIG, FAMILIES
 
 __all__ = ["VIOL_TOL", "elastic", "failure_cause", "failure_status", "violations"]

@@ -63,9 +63,9 @@ import time
 from dataclasses import replace
 
 import numpy as np
-from proxsuite import proxqp
 
 from controller.models import CoMModel, Gains, closed_loop, dcm, jury_violations
+from controller.qp_backend import proxqp
 from controller.walking import diagnose, solve
 from controller.walking.assemble import QPAssembly
 from controller.walking.config import (

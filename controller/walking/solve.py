@@ -6,8 +6,8 @@ The QP has fixed dimensions, so it is created on the first cycle and only update
 from __future__ import annotations
 
 import numpy as np
-from proxsuite import proxqp
 
+from controller.qp_backend import proxqp
 from controller.walking.config import MPCConfig
 
 __all__ = ["accepted", "exact", "new_qp", "resolve"]

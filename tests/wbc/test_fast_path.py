@@ -11,10 +11,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from proxsuite import proxqp
 
 import robots
 import wbc
+from controller.qp_backend import proxqp
 from scenarios import catalog, schema
 from scenarios.runner import run
 from tools import wbc_experiments as ex
@@ -138,7 +138,7 @@ def test_fast_path_is_exact_with_torque_limits_binding(talos, monkeypatch):
 def test_fast_path_is_exact_walking_and_stopping(tmp_path, monkeypatch):
     checker = Checker(every=3)
     checker.install(monkeypatch)
-    sc = schema.override(catalog.load("emergency_stop"),
+    sc = schema.override(catalog.load("emergency-stop"),
                          {"duration": 4.5, "record.rerun": False})
     summary = run(sc, tmp_path / "run", quiet=True)
     assert summary["status"] == "complete" and not summary["fell"]
