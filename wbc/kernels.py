@@ -12,6 +12,7 @@ soles are consecutive in the stacked sole buffers of WholeBodyState, from sole i
 
 from __future__ import annotations
 
+import numpy as np
 from numba import njit
 
 
@@ -182,3 +183,43 @@ def torques(C, x, bias, n_fric, act_rows, tau_max_act, out) -> float:
         excess = max(excess, abs(acc) - lim)
         out[a] = min(max(acc, -lim), lim)
     return excess
+
+
+@_jit
+def map_state(qpos, qvel, perm_q, perm_v, q, v) -> None:
+    """MuJoCo (qpos, qvel) -> Pinocchio (q, v): joint permutations, the base quaternion
+    (w, x, y, z) -> (x, y, z, w) normalised (perm_q does the reordering), and the base linear
+    velocity from world to base axes (v_lin <- R^T v_lin, R the base rotation)."""
+    for i in range(q.shape[0]):
+        q[i] = qpos[perm_q[i]]
+    for i in range(v.shape[0]):
+        v[i] = qvel[perm_v[i]]
+    norm = np.sqrt(q[3] * q[3] + q[4] * q[4] + q[5] * q[5] + q[6] * q[6])
+    for i in range(3, 7):
+        q[i] /= norm
+    x, y, z, w = q[3], q[4], q[5], q[6]
+    a, b, c = v[0], v[1], v[2]
+    # v_lin <- R^T v_lin, R the rotation matrix of the unit quaternion (w, x, y, z)
+    v[0] = (1 - 2 * (y * y + z * z)) * a + 2 * (x * y + w * z) * b + 2 * (x * z - w * y) * c
+    v[1] = 2 * (x * y - w * z) * a + (1 - 2 * (x * x + z * z)) * b + 2 * (y * z + w * x) * c
+    v[2] = 2 * (x * z + w * y) * a + 2 * (y * z - w * x) * b + (1 - 2 * (x * x + y * y)) * c
+
+
+@_jit
+def soles(J_all, v, rot_all, pos_all, corners_local, vel_all, corners_all) -> None:
+    """Per sole s: vel = J v (6,), corners = corners_local R^T + pos (4, 3), world.
+
+    J_all (6 ns, nv), rot_all (ns, 3, 3), pos_all (ns, 3), corners_local / corners_all (4 ns, 3).
+    """
+    for r in range(J_all.shape[0]):
+        acc = 0.0
+        for j in range(v.shape[0]):
+            acc += J_all[r, j] * v[j]
+        vel_all[r] = acc
+    for s in range(pos_all.shape[0]):
+        for k in range(4 * s, 4 * s + 4):
+            for i in range(3):
+                acc = pos_all[s, i]
+                for j in range(3):
+                    acc += rot_all[s, i, j] * corners_local[k, j]
+                corners_all[k, i] = acc

@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-import mujoco
 import numpy as np
 import pinocchio as pin
 
+from wbc import kernels
 from wbc.types import SIDES
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -46,29 +46,24 @@ class WholeBodyState:
         self.drift = {s: self.drift_all[6 * i:6 * i + 6] for i, s in enumerate(SIDES)}
         self.vel = {s: self.vel_all[6 * i:6 * i + 6] for i, s in enumerate(SIDES)}
         self.pos = {s: self.pos_all[i] for i, s in enumerate(SIDES)}
-        self.rot = {s: np.eye(3) for s in SIDES}
+        self.rot_all = np.tile(np.eye(3), (len(SIDES), 1, 1))
+        self.rot = {s: self.rot_all[i] for i, s in enumerate(SIDES)}
+        self._corners_local_all = np.vstack([self.corners_local[s] for s in SIDES])
         self.corners = {s: self.corners_all[4 * i:4 * i + 4] for i, s in enumerate(SIDES)}
         self._maps(robot)
 
     def _maps(self, robot) -> None:
         """Permutations MuJoCo qpos/qvel -> Pinocchio q/v (base quaternion w,x,y,z -> x,y,z,w)."""
         jm = robot.joints
-        self.perm_q = np.zeros(self.model.nq, dtype=int)
+        self.perm_q = np.zeros(self.model.nq, dtype=np.int64)
         self.perm_q[:7] = [0, 1, 2, 4, 5, 6, 3]
         self.perm_q[jm.pin_q] = jm.mj_q
-        self.perm_v = np.arange(self.model.nv)
+        self.perm_v = np.arange(self.model.nv, dtype=np.int64)
         self.perm_v[jm.pin_v] = jm.mj_v
-        self._R = np.zeros(9)
 
     def update_from_mujoco(self, d) -> None:
         """update() at MuJoCo data d's qpos/qvel (world linear base velocity -> local)."""
-        q, v = self.q, self.v
-        np.take(d.qpos, self.perm_q, out=q)
-        np.take(d.qvel, self.perm_v, out=v)
-        norm = np.sqrt(q[3:7] @ q[3:7])
-        q[3:7] /= norm
-        mujoco.mju_quat2Mat(self._R, d.qpos[3:7] / norm)
-        v[:3] = v[:3] @ self._R.reshape(3, 3)
+        kernels.map_state(d.qpos, d.qvel, self.perm_q, self.perm_v, self.q, self.v)
         self._compute()
 
     def update(self, q: np.ndarray, v: np.ndarray) -> None:
@@ -86,18 +81,12 @@ class WholeBodyState:
         self.L[:] = hg.angular
         self.R_base[:] = d.oMi[1].rotation
         for s in SIDES:
-            self._sole(s)
-
-    def _sole(self, s: str) -> None:
-        m, d, fid = self.model, self.data, self.fids[s]
-        J = self.J[s]
-        J[:] = pin.getFrameJacobian(m, d, fid, LWA)
-        self.drift[s][:] = pin.getFrameClassicalAcceleration(m, d, fid, LWA).vector
-        np.matmul(J, self.v, out=self.vel[s])  # = getFrameVelocity(LWA)
-        placement = d.oMf[fid]
-        R = placement.rotation
-        self.pos[s][:] = placement.translation
-        self.rot[s][:] = R
-        corners = self.corners[s]
-        np.matmul(self.corners_local[s], R.T, out=corners)
-        corners += self.pos[s]
+            fid = self.fids[s]
+            self.J[s][:] = pin.getFrameJacobian(m, d, fid, LWA)
+            self.drift[s][:] = pin.getFrameClassicalAcceleration(m, d, fid, LWA).vector
+            placement = d.oMf[fid]
+            self.pos[s][:] = placement.translation
+            self.rot[s][:] = placement.rotation
+        # vel = J v (= getFrameVelocity(LWA)) and the world corners, both soles in one call
+        kernels.soles(self.J_all, self.v, self.rot_all, self.pos_all, self._corners_local_all,
+                      self.vel_all, self.corners_all)

@@ -202,9 +202,11 @@ def _tick(robot, ctrl, n=1):
 def test_fallback_on_solver_failure_is_reported_and_counted(talos):
     talos.reset()
     ctrl = wbc.WholeBodyController(talos, wbc.WBCConfig(max_iter=1, eps_abs=1e-12))
-    out = _tick(talos, ctrl)
+    c, _ = measure.true_com(talos)
+    # a cCoP far outside the soles: some force row binds, so ProxQP (not wbc.kkt) must solve
+    out = ctrl.step(wbc.WBCCommand(p_c_cmd=c[:2] + 0.5))
     assert out.status == "fallback" and out.qp_status != "PROXQP_SOLVED"
-    assert ctrl.failures == 1 and ctrl.ticks == 1
+    assert ctrl.failures == 1 and ctrl.ticks == 1 and ctrl.fast_path == 0
     assert np.isfinite(out.tau).all() and (np.abs(out.tau) <= talos.torque_limits).all()
     pd_tau = ctrl._fallback(wbc.WBCCommand(p_c_cmd=np.zeros(2)))
     assert np.isfinite(pd_tau).all()
