@@ -12,8 +12,9 @@ rows (far below ProxQP's own eps_abs).
 Structure exploited: H is block-diagonal by construction, a vdot block (nv, nv) (regularisation,
 trunk, posture: a diagonal; plus the swing-sole tasks J^T J) and a force block (nf, nf)
 (regularisation + the centroidal task), so H = L L^T factors block by block; the Schur complement
-S = A H^-1 A^T (n_eq, n_eq) is formed from Y = L^-1 A^T, skipping the force rows of the contact
-equalities (zero: they constrain vdot only). One step of iterative refinement with the same
+S = A H^-1 A^T (n_eq, n_eq) is formed from Y^T = L^-1 A^T, skipping the force rows of the contact
+equalities (zero: they constrain vdot only); a diagonal block (the vdot block in double
+support) is factored as one. One step of iterative refinement with the same
 factors recovers the digits the Schur complement loses to H's conditioning (~1e7).
 
 Every buffer is preallocated by the caller (`KKTBuffers`); the kernels allocate nothing.
@@ -38,7 +39,7 @@ class KKTBuffers:
 
     def __init__(self, n: int, nv: int, n_eq: int):
         self.L = np.zeros((n, n))  # the two Cholesky blocks (lower triangles)
-        self.Y = np.zeros((n, n_eq))  # L^-1 A^T
+        self.Y = np.zeros((n_eq, n))  # (L^-1 A^T)^T: rows contiguous for the inner loops
         self.S = np.zeros((n_eq, n_eq))  # its Cholesky factor after kkt_solve
         self.w = np.zeros(n)
         self.r = np.zeros(n)
@@ -46,17 +47,38 @@ class KKTBuffers:
         self.dlam = np.zeros(n_eq)
         self.dx = np.zeros(n)
         self.lam = np.zeros(n_eq)  # equality multipliers of the last accepted solve
+        self.diag = np.zeros(2, dtype=np.bool_)
+        self.has_f = np.zeros(n_eq, dtype=np.bool_)
         self.nv = nv
 
 
 @_jit
-def _cholesky(H, L, i0, i1) -> bool:
-    """L[i0:i1, i0:i1] <- lower Cholesky factor of H[i0:i1, i0:i1]; False if not SPD."""
+def _is_diagonal(H, i0, i1) -> bool:
+    """True if H[i0:i1, i0:i1] has no nonzero below its diagonal (H symmetric)."""
+    for i in range(i0 + 1, i1):
+        for j in range(i0, i):
+            if H[i, j] != 0.0:
+                return False
+    return True
+
+
+@_jit
+def _cholesky(H, L, i0, i1, diag) -> bool:
+    """L[i0:i1, i0:i1] <- lower Cholesky factor of H[i0:i1, i0:i1]; False if not SPD.
+
+    diag: the block is diagonal (_is_diagonal), so only L's diagonal is written (and read).
+    """
+    if diag:
+        for j in range(i0, i1):
+            if not H[j, j] > 0.0:  # also catches NaN
+                return False
+            L[j, j] = np.sqrt(H[j, j])
+        return True
     for j in range(i0, i1):
         d = H[j, j]
         for k in range(i0, j):
             d -= L[j, k] * L[j, k]
-        if not d > 0.0:  # also catches NaN
+        if not d > 0.0:
             return False
         d = np.sqrt(d)
         L[j, j] = d
@@ -69,126 +91,119 @@ def _cholesky(H, L, i0, i1) -> bool:
 
 
 @_jit
-def _forward(L, y, i0, i1) -> None:
+def _forward(L, y, i0, i1, diag) -> None:
     """y[i0:i1] <- L[i0:i1, i0:i1]^-1 y[i0:i1] (in place)."""
     for i in range(i0, i1):
         s = y[i]
-        for k in range(i0, i):
-            s -= L[i, k] * y[k]
+        if not diag:
+            for k in range(i0, i):
+                s -= L[i, k] * y[k]
         y[i] = s / L[i, i]
 
 
 @_jit
-def _backward(L, y, i0, i1) -> None:
+def _backward(L, y, i0, i1, diag) -> None:
     """y[i0:i1] <- L[i0:i1, i0:i1]^-T y[i0:i1] (in place)."""
     for i in range(i1 - 1, i0 - 1, -1):
         s = y[i]
-        for k in range(i + 1, i1):
-            s -= L[k, i] * y[k]
+        if not diag:
+            for k in range(i + 1, i1):
+                s -= L[k, i] * y[k]
         y[i] = s / L[i, i]
 
 
 @_jit
-def _solve_blocks(L, y, nv, n) -> None:
-    """y <- L^-1 y for the block-diagonal factor L (blocks [0, nv) and [nv, n))."""
-    _forward(L, y, 0, nv)
-    _forward(L, y, nv, n)
+def _factor(H, A, nv, L, Y, S, diag, has_f) -> bool:
+    """L L^T = H (block-diagonal), Y = (L^-1 A^T)^T, S <- Cholesky factor of Y Y^T; False if
+    impossible (H not block-diagonal positive definite, A rank-deficient).
 
-
-@_jit
-def _solve_blocks_t(L, y, nv, n) -> None:
-    """y <- L^-T y (blocks [0, nv) and [nv, n))."""
-    _backward(L, y, 0, nv)
-    _backward(L, y, nv, n)
-
-
-@_jit
-def _factor(H, A, nv, L, Y, S) -> bool:
-    """L L^T = H (block-diagonal), Y = L^-1 A^T, S <- Cholesky factor of Y^T Y; False if
-    impossible (H not block-diagonal positive definite, A rank-deficient)."""
+    Outputs besides: diag (2,) whether each H block is diagonal; has_f (n_eq,) whether A's
+    row e has a nonzero force part (else Y's row e is zero in the force columns, skipped).
+    """
     n, m = H.shape[0], A.shape[0]
     for i in range(nv):
         for j in range(nv, n):
             if H[i, j] != 0.0 or H[j, i] != 0.0:
                 return False
-    if not (_cholesky(H, L, 0, nv) and _cholesky(H, L, nv, n)):
+    diag[0], diag[1] = _is_diagonal(H, 0, nv), _is_diagonal(H, nv, n)
+    if not (_cholesky(H, L, 0, nv, diag[0]) and _cholesky(H, L, nv, n, diag[1])):
         return False
     for e in range(m):
+        y = Y[e]
         for i in range(n):
-            Y[i, e] = A[e, i]
-        # forward substitution per block, column e of Y; a zero force block stays zero
-        for i in range(nv):
-            s = Y[i, e]
-            for k in range(i):
-                s -= L[i, k] * Y[k, e]
-            Y[i, e] = s / L[i, i]
-        nz = False
+            y[i] = A[e, i]
+        _forward(L, y, 0, nv, diag[0])
+        has_f[e] = False
         for i in range(nv, n):
-            if Y[i, e] != 0.0:
-                nz = True
+            if y[i] != 0.0:
+                has_f[e] = True
                 break
-        if nz:
-            for i in range(nv, n):
-                s = Y[i, e]
-                for k in range(nv, i):
-                    s -= L[i, k] * Y[k, e]
-                Y[i, e] = s / L[i, i]
+        if has_f[e]:
+            _forward(L, y, nv, n, diag[1])
     for a in range(m):
         for c in range(a + 1):
+            top = n if has_f[a] and has_f[c] else nv
             s = 0.0
-            for i in range(n):
-                s += Y[i, a] * Y[i, c]
+            for i in range(top):
+                s += Y[a, i] * Y[c, i]
             S[a, c] = s
-    return _cholesky(S, S, 0, m)  # in place: column j reads S[j:, j] before overwriting it
+    return _cholesky(S, S, 0, m, False)  # in place: column j reads S[j:, j] before overwriting it
 
 
 @_jit
-def _step(L, Y, S, nv, rhs_x, rhs_eq, x, lam, w) -> None:
+def _step(L, Y, S, nv, diag, has_f, rhs_x, rhs_eq, x, lam, w) -> None:
     """Solve [H A^T; A 0] [x; lam] = [rhs_x; rhs_eq] with the factors of `_factor`.
 
-    x = L^-T (w - Y lam) with w = L^-1 rhs_x and S S^T lam = Y^T w - rhs_eq.
+    x = L^-T (w - Y^T lam) with w = L^-1 rhs_x and S S^T lam = Y w - rhs_eq.
     """
     n, m = x.shape[0], lam.shape[0]
     for i in range(n):
         w[i] = rhs_x[i]
-    _solve_blocks(L, w, nv, n)
+    _forward(L, w, 0, nv, diag[0])
+    _forward(L, w, nv, n, diag[1])
     for e in range(m):
         s = -rhs_eq[e]
-        for i in range(n):
-            s += Y[i, e] * w[i]
+        for i in range(n if has_f[e] else nv):
+            s += Y[e, i] * w[i]
         lam[e] = s
-    _forward(S, lam, 0, m)
-    _backward(S, lam, 0, m)
+    _forward(S, lam, 0, m, False)
+    _backward(S, lam, 0, m, False)
     for i in range(n):
-        s = w[i]
-        for e in range(m):
-            s -= Y[i, e] * lam[e]
-        x[i] = s
-    _solve_blocks_t(L, x, nv, n)
+        x[i] = w[i]
+    for e in range(m):
+        for i in range(n if has_f[e] else nv):
+            x[i] -= Y[e, i] * lam[e]
+    _backward(L, x, 0, nv, diag[0])
+    _backward(L, x, nv, n, diag[1])
 
 
 @_jit
-def _kkt(H, g, A, b, C, l, u, tol, L, Y, S, w, r, r_eq, dx, dlam, nv, x, lam) -> int:
+def _kkt(H, g, A, b, C, l, u, tol, n_vdot_free, L, Y, S, w, r, r_eq, dx, dlam, diag, has_f, nv,
+         x, lam) -> int:
     n, m = H.shape[0], A.shape[0]
-    if not _factor(H, A, nv, L, Y, S):
+    if not _factor(H, A, nv, L, Y, S, diag, has_f):
         return SINGULAR
     for i in range(n):
         r[i] = -g[i]
-    _step(L, Y, S, nv, r, b, x, lam, w)
-    # one refinement: residuals of both KKT rows, solved with the same factors
+    _step(L, Y, S, nv, diag, has_f, r, b, x, lam, w)
+    # one refinement: residuals of both KKT rows (H block-diagonal), solved with the same factors
     for i in range(n):
+        j0, j1 = (0, nv) if i < nv else (nv, n)
         s = -g[i]
-        for j in range(n):
-            s -= H[i, j] * x[j]
+        if (diag[0] and i < nv) or (diag[1] and i >= nv):
+            s -= H[i, i] * x[i]
+        else:
+            for j in range(j0, j1):
+                s -= H[i, j] * x[j]
         r[i] = s
     for e in range(m):
         s = b[e]
-        for j in range(n):
+        for j in range(n if has_f[e] else nv):
             s -= A[e, j] * x[j]
         r_eq[e] = s
-        for j in range(n):
+        for j in range(n if has_f[e] else nv):
             r[j] -= A[e, j] * lam[e]
-    _step(L, Y, S, nv, r, r_eq, dx, dlam, w)
+    _step(L, Y, S, nv, diag, has_f, r, r_eq, dx, dlam, w)
     for i in range(n):
         x[i] += dx[i]
         if not np.isfinite(x[i]):
@@ -197,7 +212,7 @@ def _kkt(H, g, A, b, C, l, u, tol, L, Y, S, w, r, r_eq, dx, dlam, nv, x, lam) ->
         lam[e] += dlam[e]
     for row in range(C.shape[0]):
         s = 0.0
-        for j in range(n):
+        for j in range(nv if row < n_vdot_free else 0, n):
             s += C[row, j] * x[j]
         if s < l[row] - tol or s > u[row] + tol:
             return INFEASIBLE
@@ -205,10 +220,14 @@ def _kkt(H, g, A, b, C, l, u, tol, L, Y, S, w, r, r_eq, dx, dlam, nv, x, lam) ->
 
 
 def kkt_solve(H: np.ndarray, g: np.ndarray, A: np.ndarray, b: np.ndarray, C: np.ndarray,
-              l: np.ndarray, u: np.ndarray, tol: float, buf: KKTBuffers, x: np.ndarray) -> int:
+              l: np.ndarray, u: np.ndarray, tol: float, buf: KKTBuffers, x: np.ndarray,
+              n_force_rows: int = 0) -> int:
     """x (n,) <- the equality-constrained optimum of the QP; ACCEPTED if every inequality row
     i holds l_i - tol <= C_i x <= u_i + tol (then x is the QP's optimum and buf.lam (n_eq,) its
     equality multipliers, sign convention H x + g + A^T lam = 0), else INFEASIBLE or SINGULAR
-    (x then undefined). Shapes: H (n, n), g (n,), A (n_eq, n), b (n_eq,), C (n_in, n)."""
-    return _kkt(H, g, A, b, C, l, u, tol, buf.L, buf.Y, buf.S, buf.w, buf.r, buf.r_eq, buf.dx,
-                buf.dlam, buf.nv, x, buf.lam)
+    (x then undefined). Shapes: H (n, n), g (n,), A (n_eq, n), b (n_eq,), C (n_in, n).
+
+    n_force_rows: the first rows of C have a zero vdot part (C[:n_force_rows, :nv] == 0, the
+    friction rows of wbc.qp), so their check skips it."""
+    return _kkt(H, g, A, b, C, l, u, tol, n_force_rows, buf.L, buf.Y, buf.S, buf.w, buf.r,
+                buf.r_eq, buf.dx, buf.dlam, buf.diag, buf.has_f, buf.nv, x, buf.lam)

@@ -78,7 +78,7 @@ class ModeQP:
         """x <- the equality-constrained optimum; True if it satisfies every inequality row
         (torque rows included) to KKT_TOL, i.e. it is the whole problem's optimum (wbc.kkt)."""
         return kkt.kkt_solve(self.H, self.g, self.A, self.b, self.C, self.l, self.u, KKT_TOL,
-                             self.kkt, self.x) == kkt.ACCEPTED
+                             self.kkt, self.x, self.n_fric) == kkt.ACCEPTED
 
     def solve(self) -> tuple[bool, str, int]:
         """Solve the whole problem; x <- solution. Returns (ok, ProxQP status name,

@@ -160,3 +160,11 @@ def test_kkt_refuses_a_violated_row_and_a_singular_problem():
     assert kkt.kkt_solve(H, g, A, b, C, lo, np.array([0.5]), 0.0, buf, x) == kkt.INFEASIBLE
     H_bad = np.diag([1.0, -1.0])
     assert kkt.kkt_solve(H_bad, g, A, b, C, lo, np.array([2.0]), 0.0, buf, x) == kkt.SINGULAR
+
+
+def test_force_rows_have_no_vdot_part(talos):
+    """kkt_solve skips the vdot columns of C's first n_fric rows: they must be zero."""
+    ctrl = wbc.WholeBodyController(talos)
+    for mode in ctrl.modes.values():
+        assert not mode.C[:mode.n_fric, :mode.nv].any()
+        assert mode.C[:mode.n_fric, mode.nv:].any()
