@@ -20,6 +20,7 @@ from wbc.state import WholeBodyState
 from wbc.types import SIDES, SwingTarget, WBCCommand, WBCConfig, WBCOutput
 
 FAST_PATH = "FAST_PATH"  # WBCOutput.qp_status of a tick solved by wbc.kkt (no ProxQP call)
+ACTIVE_SET = "ACTIVE_SET"  # solved by wbc.kkt with the last ProxQP solution's active rows
 
 
 def _mode_key(stance) -> tuple[str, ...]:
@@ -34,7 +35,9 @@ class WholeBodyController:
 
     Usage: out = controller.step(WBCCommand(p_c_cmd=...)); robot.mj_data.ctrl[:] = out.tau.
     `fast_path` counts the ticks whose equality-constrained optimum held every inequality (the
-    exact optimum, no ProxQP call: wbc.kkt), `proxqp_solves` the others (ProxQP, the fallback);
+    exact optimum, no ProxQP call: wbc.kkt), `active_set` those solved exactly with the rows
+    active at the last ProxQP solution as equalities, `proxqp_solves` the others (ProxQP, the
+    fallback);
     `failures` counts the ticks whose QP did not return PROXQP_SOLVED with a finite result;
     `limited_solves` the ticks solved with the torque-limit rows (a limit bound, or the problem
     without them had no solution; wbc.qp);
@@ -62,6 +65,7 @@ class WholeBodyController:
         self.kp_fb, self.kd_fb = pd_gains(robot)
         self.failures, self.ticks = 0, 0
         self.fast_path = 0  # ticks solved by the equality-constrained KKT system (wbc.kkt)
+        self.active_set = 0  # ticks solved by it with the last ProxQP active rows added
         self.proxqp_solves = 0  # ticks where an inequality bound: ProxQP (the fallback)
         self.limited_solves = 0  # of those, ticks solved with the torque rows (see wbc.qp)
         self._tau_prev: np.ndarray | None = None
@@ -101,13 +105,15 @@ class WholeBodyController:
             self._warm_up()
 
     def reset_counts(self) -> None:
-        """Zero the tick counters (ticks, fast_path, proxqp_solves, limited_solves, failures)."""
-        self.ticks = self.fast_path = self.proxqp_solves = self.limited_solves = 0
+        """Zero the tick counters (ticks, fast_path, active_set, proxqp_solves, limited_solves,
+        failures)."""
+        self.ticks = self.fast_path = self.active_set = self.proxqp_solves = 0
+        self.limited_solves = 0
         self.failures = 0
 
     def counts(self) -> dict[str, int]:
         """The tick counters since the last reset_counts: how each tick was solved."""
-        return {"ticks": self.ticks, "fast_path": self.fast_path,
+        return {"ticks": self.ticks, "fast_path": self.fast_path, "active_set": self.active_set,
                 "fallback": self.proxqp_solves, "torque_limited": self.limited_solves,
                 "failures": self.failures}
 
@@ -137,6 +143,10 @@ class WholeBodyController:
         if mode.solve_fast():  # no inequality binds: the KKT solution is the optimum
             self.fast_path += 1
             ok, qp_status, iters = True, FAST_PATH, 0
+            tau = self._torques(mode)
+        elif mode.solve_active():  # the last ProxQP solution's active rows still hold
+            self.active_set += 1
+            ok, qp_status, iters = True, ACTIVE_SET, 0
             tau = self._torques(mode)
         else:
             self.proxqp_solves += 1

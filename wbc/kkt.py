@@ -31,7 +31,8 @@ ACCEPTED = 0  # x_e satisfies every inequality row: the QP's optimum
 INFEASIBLE = 1  # some inequality row is violated by more than tol: solve the whole QP
 SINGULAR = 2  # H not block-diagonal positive definite, or A rank-deficient: solve the QP
 
-__all__ = ["ACCEPTED", "INFEASIBLE", "SINGULAR", "KKTBuffers", "kkt_solve"]
+__all__ = ["ACCEPTED", "INFEASIBLE", "SINGULAR", "ActiveSet", "KKTBuffers", "active_set_solve",
+           "kkt_solve"]
 
 
 class KKTBuffers:
@@ -231,3 +232,71 @@ def kkt_solve(H: np.ndarray, g: np.ndarray, A: np.ndarray, b: np.ndarray, C: np.
     friction rows of wbc.qp), so their check skips it."""
     return _kkt(H, g, A, b, C, l, u, tol, n_force_rows, buf.L, buf.Y, buf.S, buf.w, buf.r,
                 buf.r_eq, buf.dx, buf.dlam, buf.diag, buf.has_f, buf.nv, x, buf.lam)
+
+
+@_jit
+def _active(H, g, A, b, C, l, u, tol, n_force_rows, rows, upper, k, A_ext, b_ext, L, Y, S, w, r,
+            r_eq, dx, dlam, diag, has_f, nv, x, lam) -> int:
+    m0 = A.shape[0]
+    for e in range(m0):
+        for j in range(A.shape[1]):
+            A_ext[e, j] = A[e, j]
+        b_ext[e] = b[e]
+    for i in range(k):
+        for j in range(A.shape[1]):
+            A_ext[m0 + i, j] = C[rows[i], j]
+        b_ext[m0 + i] = u[rows[i]] if upper[i] else l[rows[i]]
+    out = _kkt(H, g, A_ext, b_ext, C, l, u, tol, n_force_rows, L, Y, S, w, r, r_eq, dx, dlam,
+               diag, has_f, nv, x, lam)
+    if out != ACCEPTED:
+        return out
+    for i in range(k):  # C x <= u active: lam >= 0; C x >= l active: lam <= 0
+        if (lam[m0 + i] < -tol) if upper[i] else (lam[m0 + i] > tol):
+            return INFEASIBLE
+    return ACCEPTED
+
+
+def active_set_solve(H: np.ndarray, g: np.ndarray, A: np.ndarray, b: np.ndarray, C: np.ndarray,
+                     l: np.ndarray, u: np.ndarray, tol: float, active: ActiveSet, x: np.ndarray,
+                     n_force_rows: int = 0) -> int:
+    """kkt_solve with the rows of `active` as equalities (C_i x = u_i, or l_i): ACCEPTED if
+    every other row holds to tol and every active row's multiplier has its sign (>= -tol at an
+    upper bound, <= tol at a lower one): the KKT conditions of the QP, so x is its optimum.
+    """
+    k = active.k
+    m = A.shape[0] + k
+    buf = active.buf
+    return _active(H, g, A, b, C, l, u, tol, n_force_rows, active.rows, active.upper, k,
+                   active.A[:m], active.b[:m], buf.L, buf.Y[:m], active.S[:m * m].reshape(m, m),
+                   buf.w, buf.r, buf.r_eq[:m], buf.dx, buf.dlam[:m], buf.diag, buf.has_f[:m],
+                   buf.nv, x, buf.lam[:m])
+
+
+class ActiveSet:
+    """Up to `max_rows` inequality rows held as equalities (rows (max_rows,) into C, upper
+    (max_rows,) bool: the upper bound, else the lower; the first k are in use), with the
+    scratch of active_set_solve for a QP of n variables (nv vdot) and n_eq equalities."""
+
+    def __init__(self, n: int, nv: int, n_eq: int, max_rows: int):
+        self.max_rows, self.k = max_rows, 0
+        self.rows = np.zeros(max_rows, dtype=np.int64)
+        self.upper = np.zeros(max_rows, dtype=np.bool_)
+        m = n_eq + max_rows
+        self.buf = KKTBuffers(n, nv, m)
+        self.A, self.b = np.zeros((m, n)), np.zeros(m)
+        self.S = np.zeros(m * m)
+
+    def take(self, C: np.ndarray, l: np.ndarray, u: np.ndarray, x: np.ndarray, z: np.ndarray,
+             z_min: float = 1e-8, gap: float = 1e-5) -> None:
+        """The rows a solver's solution x (n,) holds at a bound: multiplier |z_i| > z_min
+        (ProxQP's z (rows,), of C's first rows; > 0 at the upper bound) and C_i x within gap
+        of that bound (N or N m). k = 0 if there are more than max_rows."""
+        cx = C[:len(z)] @ x
+        hit = np.flatnonzero(((z > z_min) & (cx >= u[:len(z)] - gap))
+                             | ((z < -z_min) & (cx <= l[:len(z)] + gap)))
+        if len(hit) > self.max_rows:
+            self.k = 0
+            return
+        self.k = len(hit)
+        self.rows[:self.k] = hit
+        self.upper[:self.k] = z[hit] > 0

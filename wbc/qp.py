@@ -10,8 +10,10 @@ order) and the world-frame force (3,) N at each of the 4 corners of each stance 
                -tau_max <= (M vdot + nle - J_c^T f)_act + D (qdot + h vdot)_act <= tau_max
 
 Most ticks no inequality binds, and then the optimum is the equality-constrained one: each tick
-first solves the KKT system directly and checks every inequality row (`solve_fast`, wbc.kkt). If
-one is violated, ProxQP solves the problem without the torque rows (`solve_free`), which are
+first solves the KKT system directly and checks every inequality row (`solve_fast`, wbc.kkt).
+If one is violated, the rows active at the last ProxQP solution are tried as equalities
+(`solve_active`: exact if the other rows hold and the multipliers have their signs). Else ProxQP
+solves the problem without the torque rows (`solve_free`), which are
 rarely active and most of the inequality rows; only when the resulting torques leave their limits
 does the controller solve the whole problem (`solve`). Each is the same strictly convex problem
 whenever the rows it leaves out are inactive at its solution, so nothing is approximated.
@@ -26,6 +28,7 @@ from wbc import kkt
 from wbc.types import SIDES
 
 KKT_TOL = 1e-9  # N (force rows) or N m (torque rows) granted to the inequality rows by solve_fast
+MAX_ACTIVE = 24  # rows solve_active holds as equalities at most (11 seen in single support)
 
 
 def friction_rows(mu: float) -> np.ndarray:
@@ -58,6 +61,7 @@ class ModeQP:
         self.qp_free = _Workspace(self.n, self.n_eq, self.n_fric, cfg, warm=True)
         self.x = np.zeros(self.n)
         self.kkt = kkt.KKTBuffers(self.n, nv, self.n_eq)
+        self.active = kkt.ActiveSet(self.n, nv, self.n_eq, MAX_ACTIVE)
 
     def _friction(self, cfg) -> None:
         """Constant rows of the friction pyramids and normal-force bounds (world, flat ground)."""
@@ -80,6 +84,15 @@ class ModeQP:
         return kkt.kkt_solve(self.H, self.g, self.A, self.b, self.C, self.l, self.u, KKT_TOL,
                              self.kkt, self.x, self.n_fric) == kkt.ACCEPTED
 
+    def solve_active(self) -> bool:
+        """x <- the optimum with the rows active at the last ProxQP solution held as
+        equalities; True if it satisfies every other row and the multipliers' signs (the whole
+        problem's KKT conditions, to KKT_TOL: wbc.kkt.active_set_solve)."""
+        if self.active.k == 0:
+            return False
+        return kkt.active_set_solve(self.H, self.g, self.A, self.b, self.C, self.l, self.u,
+                                    KKT_TOL, self.active, self.x, self.n_fric) == kkt.ACCEPTED
+
     def solve(self) -> tuple[bool, str, int]:
         """Solve the whole problem; x <- solution. Returns (ok, ProxQP status name,
         iterations); ok requires PROXQP_SOLVED and finite x."""
@@ -96,6 +109,8 @@ class ModeQP:
         info = results.info
         self.x[:] = results.x
         ok = info.status == proxqp.QPSolverOutput.PROXQP_SOLVED and bool(np.isfinite(self.x).all())
+        if ok:  # the next tick's solve_active tries these rows
+            self.active.take(self.C, self.l, self.u, self.x, results.z)
         return ok, info.status.name, int(info.iter)
 
 

@@ -1,6 +1,8 @@
 """The WBC's fast path (wbc.kkt) is exact: on recorded closed-loop ticks, every solution it accepts
 satisfies the QP's KKT conditions and equals the whole QP's optimum found by ProxQP at a tight
-tolerance; every tick it refuses has an equality-constrained optimum that does violate a row.
+tolerance; every tick it refuses has an equality-constrained optimum that does violate a row. The
+same holds for the active-set solve (the last ProxQP solution's active rows as equalities), its
+multipliers' signs included.
 
 Recorded states: standing, the single-support manoeuvre (double-support load transfer under a
 ramped normal-force cap, single support, touch-down), standing with the torque limits scaled to a
@@ -32,22 +34,30 @@ class Checker:
 
     def __init__(self, every: int = 1):
         self.every, self.calls = every, 0
-        self.accepted = self.refused = 0
-        self.worst = {"stationarity": 0.0, "equality": 0.0, "inequality": 0.0, "agree": 0.0}
+        self.accepted = self.refused = self.active = 0
+        self.worst = {"stationarity": 0.0, "equality": 0.0, "inequality": 0.0, "agree": 0.0,
+                      "sign": -np.inf}  # sign: the most wrong-signed active multiplier
         self.refused_feasible = 0  # refusals whose numpy KKT solution held every row: a bug
         self._tight: dict[tuple, proxqp.dense.QP] = {}
 
     def install(self, monkeypatch) -> None:
-        original = ModeQP.solve_fast
+        fast, active = ModeQP.solve_fast, ModeQP.solve_active
 
         def checked(mode: ModeQP) -> bool:
-            accepted = original(mode)
+            accepted = fast(mode)
             self.calls += 1
             if self.calls % self.every == 0:
                 self.check(mode, accepted)
             return accepted
 
+        def checked_active(mode: ModeQP) -> bool:
+            accepted = active(mode)
+            if accepted:
+                self.check_active(mode)
+            return accepted
+
         monkeypatch.setattr(ModeQP, "solve_fast", checked)
+        monkeypatch.setattr(ModeQP, "solve_active", checked_active)
 
     def check(self, mode: ModeQP, accepted: bool) -> None:
         H, g, A, b, C, lo, hi = mode.H, mode.g, mode.A, mode.b, mode.C, mode.l, mode.u
@@ -60,7 +70,23 @@ class Checker:
             self.refused_feasible += bool(np.all(cx >= lo - KKT_TOL) and np.all(cx <= hi + KKT_TOL))
             return
         self.accepted += 1
-        x, lam = mode.x, mode.kkt.lam
+        self._kkt(mode, A, b, mode.kkt.lam)
+
+    def check_active(self, mode: ModeQP) -> None:
+        """An accepted active-set solve: KKT with the active rows' multipliers of their sign."""
+        act = mode.active
+        self.active += 1
+        rows, upper = act.rows[:act.k], act.upper[:act.k]
+        A = np.vstack([mode.A, mode.C[rows]])
+        b = np.concatenate([mode.b, np.where(upper, mode.u[rows], mode.l[rows])])
+        lam = act.buf.lam[:len(b)]
+        mu = lam[mode.n_eq:]
+        self.worst["sign"] = max(self.worst["sign"], float(np.max(np.where(upper, -mu, mu))))
+        self._kkt(mode, A, b, lam)
+
+    def _kkt(self, mode: ModeQP, A: np.ndarray, b: np.ndarray, lam: np.ndarray) -> None:
+        H, g, C, lo, hi = mode.H, mode.g, mode.C, mode.l, mode.u
+        x = mode.x
         scale_x = max(1.0, float(np.abs(x).max()))
         stat = np.abs(H @ x + g + A.T @ lam).max() / (np.abs(g).max() + np.abs(H).max() * scale_x)
         eq = np.abs(A @ x - b).max() / (np.abs(b).max() + np.abs(A).max() * scale_x)
@@ -73,23 +99,29 @@ class Checker:
             self.worst[key] = max(self.worst[key], float(value))
 
     def _proxqp(self, mode: ModeQP) -> np.ndarray:
-        """The whole QP's optimum by a fresh-started ProxQP at eps_abs 1e-10."""
+        """The whole QP's optimum by ProxQP at eps_abs 1e-10 (updated from the last problem of
+        the mode; from scratch if that fails)."""
         qp = self._tight.get(mode.stance)
         args = (mode.H, mode.g, mode.A, mode.b, mode.C, mode.l, mode.u)
-        if qp is None:
+        if qp is not None:
+            qp.update(*args)
+            qp.solve()
+        if qp is None or qp.results.info.status != proxqp.QPSolverOutput.PROXQP_SOLVED:
             qp = self._tight[mode.stance] = proxqp.dense.QP(mode.n, mode.n_eq, mode.n_in)
             qp.settings.eps_abs, qp.settings.eps_rel = 1e-10, 0.0
             qp.settings.max_iter, qp.settings.verbose = 10_000, False
+            # its default infeasibility thresholds (1e-4) misfire on these feasible problems
+            qp.settings.eps_primal_inf = qp.settings.eps_dual_inf = 1e-12
             qp.init(*args)
-        else:
-            qp.update(*args)
-        qp.solve()
+            qp.solve()
         assert qp.results.info.status == proxqp.QPSolverOutput.PROXQP_SOLVED
         return qp.results.x.copy()
 
-    def assert_exact(self, min_accepted: int) -> None:
-        print(f"accepted {self.accepted}, refused {self.refused}, worst {self.worst}")
-        assert self.accepted >= min_accepted
+    def assert_exact(self, min_accepted: int, min_active: int = 0) -> None:
+        print(f"accepted {self.accepted}, refused {self.refused}, active set {self.active}, "
+              f"worst {self.worst}")
+        assert self.accepted >= min_accepted and self.active >= min_active
+        assert self.worst["sign"] <= KKT_TOL
         assert self.refused_feasible == 0
         assert self.worst["stationarity"] < STATIONARITY
         assert self.worst["equality"] < EQUALITY
@@ -116,7 +148,7 @@ def test_fast_path_is_exact_through_load_transfer_and_single_support(talos, monk
     checker.install(monkeypatch)
     log, _ = ex.run_single_support(talos, "left")
     assert log.failures == 0
-    checker.assert_exact(min_accepted=2000)
+    checker.assert_exact(min_accepted=2000, min_active=300)
     assert checker.refused > 100  # the normal-force cap binds while the load is transferred
 
 
@@ -130,7 +162,7 @@ def test_fast_path_is_exact_with_torque_limits_binding(talos, monkeypatch):
         talos.mj_data.ctrl[:] = ctrl.step(wbc.WBCCommand(p_c_cmd=c[:2].copy())).tau
         ex.mujoco.mj_step(talos.mj_model, talos.mj_data)
     assert ctrl.limited_solves > 0 and ctrl.failures == 0
-    assert ctrl.fast_path + ctrl.proxqp_solves == ctrl.ticks == 100
+    assert ctrl.fast_path + ctrl.active_set + ctrl.proxqp_solves == ctrl.ticks == 100
     checker.assert_exact(min_accepted=1)
 
 
@@ -143,7 +175,8 @@ def test_fast_path_is_exact_walking_and_stopping(tmp_path, monkeypatch):
     summary = run(sc, tmp_path / "run", quiet=True)
     assert summary["status"] == "complete" and not summary["fell"]
     solves = summary["timing"]["wbc_solves"]
-    assert solves["fast_path"] + solves["fallback"] == solves["ticks"] == 4500
+    assert solves["fast_path"] + solves["active_set"] + solves["fallback"] == solves["ticks"]
+    assert solves["ticks"] == 4500
     assert solves["fast_path"] > 0.8 * solves["ticks"]
     checker.assert_exact(min_accepted=1000)
 
