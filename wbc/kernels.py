@@ -223,3 +223,16 @@ def soles(J_all, v, rot_all, pos_all, corners_local, vel_all, corners_all) -> No
                 for j in range(3):
                     acc += rot_all[s, i, j] * corners_local[k, j]
                 corners_all[k, i] = acc
+
+
+@_jit
+def sole_normal_forces(geoms, efc_address, efc_force, n, sole_geoms, out) -> None:
+    """out[s] <- sum of the normal forces N (first efc_force row of each elliptic contact) of
+    the first n contacts that involve geom sole_geoms[s] (geoms (>= n, 2))."""
+    for s in range(sole_geoms.shape[0]):
+        out[s] = 0.0
+    for i in range(n):
+        fn = efc_force[efc_address[i]]
+        for s in range(sole_geoms.shape[0]):
+            if geoms[i, 0] == sole_geoms[s] or geoms[i, 1] == sole_geoms[s]:
+                out[s] += fn

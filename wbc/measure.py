@@ -150,21 +150,30 @@ def sole_normal_forces(robot) -> dict[str, float]:
     other cone types go through mj_contactForce.
     """
     m, d = robot.mj_model, robot.mj_data
-    out = dict.fromkeys(robot.mj_sole_geoms, 0.0)
+    sides = robot.mj_sole_geoms
     n = d.ncon
     if n == 0:
-        return out
+        return dict.fromkeys(sides, 0.0)
     con = d.contact
-    geoms = con.geom[:n]
     if m.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC:
-        fn = d.efc_force[con.efc_address[:n]]
-    else:
-        f6 = np.zeros(6)
-        fn = np.empty(n)
-        for i in range(n):
-            mujoco.mj_contactForce(m, d, i, f6)
-            fn[i] = f6[0]
-    for side, g in robot.mj_sole_geoms.items():
+        from wbc import kernels  # numba: loaded with the first contact, not with wbc.measure
+
+        cache = robot.__dict__.get("_sole_fn")  # (sole geom ids, output), per robot
+        if cache is None:
+            cache = robot.__dict__["_sole_fn"] = (
+                np.array(list(sides.values()), dtype=con.geom.dtype), np.zeros(len(sides)))
+        ids, fn = cache
+        # one compiled pass instead of a dozen small numpy calls (~15 us, every 1 ms step)
+        kernels.sole_normal_forces(con.geom, con.efc_address, d.efc_force, n, ids, fn)
+        return dict(zip(sides, fn.tolist(), strict=True))
+    geoms = con.geom[:n]
+    f6 = np.zeros(6)
+    fn = np.empty(n)
+    for i in range(n):
+        mujoco.mj_contactForce(m, d, i, f6)
+        fn[i] = f6[0]
+    out = dict.fromkeys(sides, 0.0)
+    for side, g in sides.items():
         hit = (geoms[:, 0] == g) | (geoms[:, 1] == g)
         out[side] = float(fn[hit].sum())
     return out

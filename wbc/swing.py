@@ -55,30 +55,33 @@ def swing_trajectory(start: np.ndarray, end: np.ndarray, t: float, duration: flo
     t = 0; at t = T the sole is `press` m below `end` moving down at `land_speed` m/s), and for
     t > T it keeps descending at land_speed (the caller stops the swing at touch-down).
     """
-    start, end = np.asarray(start, float), np.asarray(end, float)
+    # plain floats, axis by axis: the same operations in the same order as with (3,) arrays,
+    # without the ~40 small numpy calls (15 us a step of every swing)
+    p0 = np.asarray(start, float).tolist()
+    delta = [e - p for e, p in zip(np.asarray(end, float).tolist(), p0, strict=True)]
     late = max(t - duration, 0.0)
     tau = min(max(t / duration, 0.0), 1.0)
     s, ds, dds = _quintic(tau)
     b, db, ddb = _bell(tau)
-    up = np.array([0.0, 0.0, apex])
-    delta = end - start
-    pos = start + s * delta + b * up
-    vel = (ds * delta + db * up) / duration
-    acc = (dds * delta + ddb * up) / duration**2
+    up = (0.0, 0.0, apex)
+    pos = [p0[i] + s * delta[i] + b * up[i] for i in range(3)]
+    vel = [(ds * delta[i] + db * up[i]) / duration for i in range(3)]
+    acc = [(dds * delta[i] + ddb * up[i]) / duration**2 for i in range(3)]
     if xy_fraction < 1.0:  # the horizontal quintic over the first xy_fraction of the swing
         T_xy = xy_fraction * duration
         sx, dsx, ddsx = _quintic(min(max(t / T_xy, 0.0), 1.0))
-        pos[:2] = start[:2] + sx * delta[:2]
-        vel[:2] = dsx * delta[:2] / T_xy
-        acc[:2] = ddsx * delta[:2] / T_xy**2
+        for i in range(2):
+            pos[i] = p0[i] + sx * delta[i]
+            vel[i] = dsx * delta[i] / T_xy
+            acc[i] = ddsx * delta[i] / T_xy**2
     if land_speed > 0.0 or press > 0.0:
         v, T = land_speed, duration
         if late > 0.0:  # past the swing's end: straight down at land_speed
             pos[2] -= press + v * late
-            vel[:] = (0.0, 0.0, -v)
-            acc[:] = 0.0
+            vel = [0.0, 0.0, -v]
+            acc = [0.0, 0.0, 0.0]
         else:
             pos[2] -= press * s + v * T * tau**3 * (tau - 1.0)
             vel[2] -= press * ds / T + v * (4.0 * tau**3 - 3.0 * tau**2)
             acc[2] -= press * dds / T**2 + v * (12.0 * tau**2 - 6.0 * tau) / T
-    return SwingSample(position=pos, velocity=vel, acceleration=acc)
+    return SwingSample(position=np.array(pos), velocity=np.array(vel), acceleration=np.array(acc))
