@@ -89,6 +89,8 @@ class WholeBodyController:
             k: np.array([i for i, s in enumerate(SIDES) if s not in k], dtype=np.int64)
             for k in self.modes}
         self._caps = {k: np.zeros(len(k)) for k in self.modes}
+        # stance sides -> (first, last + 1) sole index, the stacked buffers' rows of fill_mode
+        self._span = {k: (SIDES.index(k[0]), SIDES.index(k[-1]) + 1) for k in self.modes}
         self._a_swing = np.zeros((len(SIDES), 6))
         c = self.cfg
         self._par = np.zeros(kernels.N_PAR)
@@ -166,16 +168,16 @@ class WholeBodyController:
         return self._output(mode, ok, qp_status, iters, tau, a_com, t0, t1, t2)
 
     def _output(self, mode, ok, qp_status, iters, tau, a_com, t0, t1, t2) -> WBCOutput:
-        x = mode.x
+        x = mode.x.copy()  # the output's own: vdot and forces are views of it
         f = x[self.nv:].reshape(-1, 4, 3)
-        forces = {s: f[i].copy() for i, s in enumerate(mode.stance)}
-        f_sum = f.sum(axis=(0, 1))
+        com_acc = f.reshape(-1, 3).sum(axis=0)
+        com_acc /= self.st.mass
+        com_acc += self.gravity
         return WBCOutput(
             tau=tau, status="solved" if ok else "fallback", qp_status=qp_status, qp_iter=iters,
             qp_solve_us=(t2 - t1) * 1e6, tick_us=(time.perf_counter() - t0) * 1e6,
-            com_acc_cmd=a_com, com_acc_qp=f_sum / self.st.mass + self.gravity, forces=forces,
-            vdot=x[:self.nv].copy(), tau_excess=self._excess if ok else 0.0,
-            build_us=(t1 - t0) * 1e6,
+            com_acc_cmd=a_com, com_acc_qp=com_acc, forces=dict(zip(mode.stance, f, strict=True)),
+            vdot=x[:self.nv], tau_excess=self._excess if ok else 0.0, build_us=(t1 - t0) * 1e6,
         )
 
     # ------------------------------------------------------------------ problem
@@ -222,7 +224,7 @@ class WholeBodyController:
         caps = self._caps[key]
         for i, side in enumerate(key):
             caps[i] = self._fz_cap(side, cmd)
-        s0, s1 = SIDES.index(key[0]), SIDES.index(key[-1]) + 1
+        s0, s1 = self._span[key]
         kernels.fill_mode(
             mode.H, mode.g, mode.A, mode.b, mode.C, mode.l, mode.u, self._diag[key], mode.n_fric,
             s0, s1, caps, self._par, st.M, st.nle, st.J_all, st.drift_all, st.vel_all, st.pos_all,
