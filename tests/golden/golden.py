@@ -26,17 +26,17 @@ HERE = Path(__file__).parent
 DATA = HERE / "data"
 CATALOG = HERE / "catalog"
 BOUNDWALK = [sys.executable, "-m", "scenarios.cli"]
-# name -> (scenario file of today's catalogue, copied as it was, and the simulated time [s])
-# The MuJoCo loop is not bit-reproducible from one process to the next (measured: two runs of the
-# same 5 s walk differ by 1.7e-11 to 5.5e-8 m, with one thread and a fixed hash seed alike; a 3 s
-# stand by 0 or 2.1e-9 m), so MuJoCo runs compare within TOLERANCE; the linear plant and the
-# figures are bit-identical. The cause (issue 16): ProxQP's vectorised builds, which proxsuite
-# loads on an AVX2/AVX512 machine, return different last bits for the same problem from one fresh
-# solver to the next in one process (the WBC's first QP of a run: 2 distinct solutions over 60
-# solvers, for AVX2 and AVX512 alike), presumably as the heap alignment of their internal buffers
-# varies; the generic build (proxsuite_pywrap) gave one solution in 60. The QP inputs are
-# bit-identical across processes; the MuJoCo state differs from the first step after that QP.
+# MuJoCo runs compare within TOLERANCE, the linear plant and the figures bit for bit. On one
+# machine the MuJoCo runs are bit-identical from one process to the next since ProxQP is loaded as
+# its generic build (controller.qp_backend; its AVX2/AVX512 builds gave two runs of one walk that
+# differed by 1.7e-11 to 5.5e-8 m; tests/scenarios/test_determinism.py holds the identity); the
+# tolerance is for another machine, whose MuJoCo, Pinocchio and numba may round differently.
+# The MuJoCo data were re-recorded when the WBC's exact fast path (wbc.kkt) replaced ProxQP's
+# eps_abs = 1e-6 solutions on most ticks: against the previous recording the largest change was
+# 1.8e-5 m in one tick's realised cCoP (walk-all-disturbances, tick 308; states within 1.8e-7 m,
+# a utilisation 0.9017934 -> 0.9017920), every check verdict and exit code unchanged.
 TOLERANCE = {"stand-3s": 1e-6, "walk-5s": 1e-6, "walk-all-disturbances-5s": 1e-6}
+# name -> (scenario file of today's catalogue, copied as it was, and the simulated time [s])
 RUNS = {
     "lip-worst-case": ("lip_worst_case.toml", None),
     "stand-3s": ("stand.toml", 3.0),
