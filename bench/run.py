@@ -41,8 +41,11 @@ def closed_loop(rerun: bool, repeats: int) -> dict:
         for i in range(repeats):
             load = _load()
             sc = schema.override(catalog.load("walk"), {"record.rerun": rerun})
+            t0 = time.perf_counter()
             summary = run(sc, Path(tmp) / f"walk-{i}", quiet=True)
-            runs.append({"load": load, **summary["timing"]})
+            # the loop's RTF leaves out what comes after it (the .rrd, the checks): this not
+            end_to_end = sc.duration / (time.perf_counter() - t0)
+            runs.append({"load": load, "end_to_end_rtf": end_to_end, **summary["timing"]})
     runs.sort(key=lambda t: t["real_time_factor"])
     return runs[len(runs) // 2]
 
@@ -69,7 +72,8 @@ def figures(repeats: int) -> dict:
         t = closed_loop(rerun, repeats)
         step_us = 1e3 / max(t["real_time_factor"], 1e-9)
         out[f"closed_loop_{'recording' if rerun else 'no_recording'}"] = {
-            "load": t["load"], "real_time_factor": t["real_time_factor"], "step_us": step_us,
+            "load": t["load"], "real_time_factor": t["real_time_factor"],
+            "end_to_end_rtf": t["end_to_end_rtf"], "step_us": step_us,
             "ratio": step_us / floor, "wbc_tick_median_us": t["tick_us_median"],
             "wbc_solves": t["wbc_solves"], "share": t["share"]}
     out["load_after"] = _load()
@@ -82,7 +86,7 @@ def _lines(res: dict, prev: dict | None) -> list[str]:
     def change(key: str, field: str) -> str:
         old = (prev or {}).get(key, {}).get(field)
         new = res[key][field]
-        return f" (was {old:.1f}, {100 * (new / old - 1):+.0f}%)" if old else ""
+        return f" (was {old:.4g}, {100 * (new / old - 1):+.0f}%)" if old else ""
 
     lines = [f"floor (Pinocchio terms + sole Jacobians): {res['floor_us']:.1f} us"]
     for key in ("wbc_standing", "wbc_single_support"):
@@ -90,7 +94,9 @@ def _lines(res: dict, prev: dict | None) -> list[str]:
         lines.append(f"{key}: tick median {w['median_us']:.1f} us{change(key, 'median_us')}, p99 "
                      f"{w['p99_us']:.1f} us (CPU median {w['cpu_median_us']:.1f}, p99 "
                      f"{w['cpu_p99_us']:.1f}), ratio {w['ratio']:.2f}, fast path "
-                     f"{100 * w['fast_path_rate']:.1f}% of ticks, load {w['load']}")
+                     f"{100 * w['fast_path_rate']:.1f}% of ticks (active set "
+                     f"{w['counts']['active_set']}, ProxQP {w['counts']['fallback']}), "
+                     f"load {w['load']}")
     m = res["mpc"]
     lines.append(f"mpc: solve median {m['median_us']:.0f} us{change('mpc', 'median_us')}, p99 "
                  f"{m['p99_us']:.0f} us, ratio {m['ratio']:.1f}, load {m['load']}")
@@ -98,9 +104,12 @@ def _lines(res: dict, prev: dict | None) -> list[str]:
         c = res[key]
         s = c["wbc_solves"]
         lines.append(f"{key} (one core): real-time factor {c['real_time_factor']:.2f}"
-                     f"{change(key, 'real_time_factor')}, {c['step_us']:.0f} us per 1 ms step, "
-                     f"ratio {c['ratio']:.1f}, WBC fast path {s['fast_path']}/{s['ticks']} "
-                     f"ticks, load {c['load']}")
+                     f"{change(key, 'real_time_factor')} (whole run with its checks and "
+                     f"recording: {c['end_to_end_rtf']:.2f}), {c['step_us']:.0f} us per 1 ms step, "
+                     f"ratio {c['ratio']:.1f}, WBC fast path {s['fast_path']} + active set "
+                     f"{s['active_set']} of {s['ticks']} ticks; shares: WBC "
+                     f"{100 * c['share']['wbc']:.0f}%, MuJoCo {100 * c['share']['mujoco']:.0f}%, "
+                     f"MCAP logging {100 * c['share']['logging']:.0f}%; load {c['load']}")
     return lines
 
 
