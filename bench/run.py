@@ -50,10 +50,20 @@ def closed_loop(rerun: bool, repeats: int) -> dict:
     return runs[len(runs) // 2]
 
 
+def _cpu_name() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
 def figures(repeats: int) -> dict:
     from bench import bench_mpc, bench_wbc
 
-    out: dict = {"machine": {"cpu": platform.processor() or platform.machine(),
+    out: dict = {"machine": {"cpu": _cpu_name(),
                              "cpus": os.cpu_count(), "pinned_core": None}}
     core = min(os.sched_getaffinity(0))
     os.sched_setaffinity(0, {core})  # single-core figures are the headline
@@ -104,8 +114,8 @@ def _lines(res: dict, prev: dict | None) -> list[str]:
         c = res[key]
         s = c["wbc_solves"]
         lines.append(f"{key} (one core): real-time factor {c['real_time_factor']:.2f}"
-                     f"{change(key, 'real_time_factor')} (whole run with its checks and "
-                     f"recording: {c['end_to_end_rtf']:.2f}), {c['step_us']:.0f} us per 1 ms step, "
+                     f"{change(key, 'real_time_factor')} (whole run, checks and .rrd "
+                     f"included: {c['end_to_end_rtf']:.2f}), {c['step_us']:.0f} us per 1 ms step, "
                      f"ratio {c['ratio']:.1f}, WBC fast path {s['fast_path']} + active set "
                      f"{s['active_set']} of {s['ticks']} ticks; shares: WBC "
                      f"{100 * c['share']['wbc']:.0f}%, MuJoCo {100 * c['share']['mujoco']:.0f}%, "
