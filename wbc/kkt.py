@@ -13,9 +13,11 @@ Structure exploited: H is block-diagonal by construction, a vdot block (nv, nv) 
 trunk, posture: a diagonal; plus the swing-sole tasks J^T J) and a force block (nf, nf)
 (regularisation + the centroidal task), so H = L L^T factors block by block; the Schur complement
 S = A H^-1 A^T (n_eq, n_eq) is formed from Y^T = L^-1 A^T, skipping the force rows of the contact
-equalities (zero: they constrain vdot only); a diagonal block (the vdot block in double
-support) is factored as one. One step of iterative refinement with the same
-factors recovers the digits the Schur complement loses to H's conditioning (~1e7).
+equalities (zero: they constrain vdot only); and within a block, only the indices coupled by
+an off-diagonal entry enter the factorisation (none in double support; in single support the
+floating base and the swing leg, which the swing sole's Jacobian couples). One step of
+iterative refinement with the same factors recovers the digits the Schur complement loses to H's
+conditioning (~1e7).
 
 Every buffer is preallocated by the caller (`KKTBuffers`); the kernels allocate nothing.
 """
@@ -48,77 +50,134 @@ class KKTBuffers:
         self.dlam = np.zeros(n_eq)
         self.dx = np.zeros(n)
         self.lam = np.zeros(n_eq)  # equality multipliers of the last accepted solve
-        self.diag = np.zeros(2, dtype=np.bool_)
+        self.cpl = np.zeros(n, dtype=np.bool_)  # _coupling's outputs
+        self.idx = np.zeros(n, dtype=np.int64)
+        self.nc = np.zeros(3, dtype=np.int64)
         self.has_f = np.zeros(n_eq, dtype=np.bool_)
         self.nv = nv
 
 
 @_jit
-def _is_diagonal(H, i0, i1) -> bool:
-    """True if H[i0:i1, i0:i1] has no nonzero below its diagonal (H symmetric)."""
+def _coupling(H, i0, i1, cpl, idx, c0) -> int:
+    """Mark in cpl the indices of block [i0, i1) with a nonzero off-diagonal entry of H (H
+    symmetric), list them in idx from position c0 in increasing order; returns the end position.
+
+    The others are decoupled: their row and column of the block's Cholesky factor are zero but
+    for the diagonal, so the factor and its solves touch only the listed indices; the sums they
+    skip are of exact zeros, so the result is the dense algorithm's bit for bit.
+    """
+    for i in range(i0, i1):
+        cpl[i] = False
     for i in range(i0 + 1, i1):
         for j in range(i0, i):
             if H[i, j] != 0.0:
-                return False
-    return True
+                cpl[i] = cpl[j] = True
+    c = c0
+    for i in range(i0, i1):
+        if cpl[i]:
+            idx[c] = i
+            c += 1
+    return c
 
 
 @_jit
-def _cholesky(H, L, i0, i1, diag) -> bool:
+def _cholesky(H, L, i0, i1, cpl, idx, c0, c1) -> bool:
     """L[i0:i1, i0:i1] <- lower Cholesky factor of H[i0:i1, i0:i1]; False if not SPD.
 
-    diag: the block is diagonal (_is_diagonal), so only L's diagonal is written (and read).
+    Only L's diagonal and its entries between coupled indices (idx[c0:c1], _coupling) are
+    written; the others are zero and never read.
     """
-    if diag:
-        for j in range(i0, i1):
+    for j in range(i0, i1):
+        if not cpl[j]:
             if not H[j, j] > 0.0:  # also catches NaN
                 return False
             L[j, j] = np.sqrt(H[j, j])
-        return True
-    for j in range(i0, i1):
+    for a in range(c0, c1):
+        j = idx[a]
         d = H[j, j]
-        for k in range(i0, j):
-            d -= L[j, k] * L[j, k]
+        for b in range(c0, a):
+            d -= L[j, idx[b]] * L[j, idx[b]]
         if not d > 0.0:
             return False
         d = np.sqrt(d)
         L[j, j] = d
-        for i in range(j + 1, i1):
+        for a2 in range(a + 1, c1):
+            i = idx[a2]
             s = H[i, j]
-            for k in range(i0, j):
-                s -= L[i, k] * L[j, k]
+            for b in range(c0, a):
+                s -= L[i, idx[b]] * L[j, idx[b]]
             L[i, j] = s / d
     return True
 
 
 @_jit
-def _forward(L, y, i0, i1, diag) -> None:
-    """y[i0:i1] <- L[i0:i1, i0:i1]^-1 y[i0:i1] (in place)."""
+def _forward(L, y, i0, i1, cpl, idx, c0, c1) -> None:
+    """y[i0:i1] <- L[i0:i1, i0:i1]^-1 y[i0:i1] (in place; L from _cholesky)."""
+    a = c0
     for i in range(i0, i1):
         s = y[i]
-        if not diag:
-            for k in range(i0, i):
-                s -= L[i, k] * y[k]
+        if cpl[i]:  # i = idx[a]: the coupled indices before it are idx[c0:a]
+            for b in range(c0, a):
+                s -= L[i, idx[b]] * y[idx[b]]
+            a += 1
         y[i] = s / L[i, i]
 
 
 @_jit
-def _backward(L, y, i0, i1, diag) -> None:
-    """y[i0:i1] <- L[i0:i1, i0:i1]^-T y[i0:i1] (in place)."""
+def _backward(L, y, i0, i1, cpl, idx, c0, c1) -> None:
+    """y[i0:i1] <- L[i0:i1, i0:i1]^-T y[i0:i1] (in place; L from _cholesky)."""
+    a = c1
     for i in range(i1 - 1, i0 - 1, -1):
         s = y[i]
-        if not diag:
-            for k in range(i + 1, i1):
-                s -= L[k, i] * y[k]
+        if cpl[i]:  # i = idx[a - 1]: the coupled indices after it are idx[a:c1]
+            for b in range(a, c1):
+                s -= L[idx[b], i] * y[idx[b]]
+            a -= 1
         y[i] = s / L[i, i]
 
 
 @_jit
-def _factor(H, A, nv, L, Y, S, diag, has_f) -> bool:
+def _cholesky_dense(S, m) -> bool:
+    """S[:m, :m] <- its lower Cholesky factor, in place (column j reads S[j:, j] before
+    overwriting it); False if not positive definite."""
+    for j in range(m):
+        d = S[j, j]
+        for k in range(j):
+            d -= S[j, k] * S[j, k]
+        if not d > 0.0:
+            return False
+        d = np.sqrt(d)
+        S[j, j] = d
+        for i in range(j + 1, m):
+            s = S[i, j]
+            for k in range(j):
+                s -= S[i, k] * S[j, k]
+            S[i, j] = s / d
+    return True
+
+
+@_jit
+def _solve_dense(S, y, m) -> None:
+    """y <- (S S^T)^-1 y for the lower factor S[:m, :m] of _cholesky_dense."""
+    for i in range(m):
+        s = y[i]
+        for k in range(i):
+            s -= S[i, k] * y[k]
+        y[i] = s / S[i, i]
+    for i in range(m - 1, -1, -1):
+        s = y[i]
+        for k in range(i + 1, m):
+            s -= S[k, i] * y[k]
+        y[i] = s / S[i, i]
+
+
+@_jit
+def _factor(H, A, nv, L, Y, S, cpl, idx, nc, has_f) -> bool:
     """L L^T = H (block-diagonal), Y = (L^-1 A^T)^T, S <- Cholesky factor of Y Y^T; False if
     impossible (H not block-diagonal positive definite, A rank-deficient).
 
-    Outputs besides: diag (2,) whether each H block is diagonal; has_f (n_eq,) whether A's
+    Outputs besides: cpl, idx, nc (3,) the coupled indices of each H block (_coupling: block 0
+    idx[nc[0]:nc[1]], block 1 idx[nc[1]:nc[2]]); has_f (n_eq,) whether A's
     row e has a nonzero force part (else Y's row e is zero in the force columns, skipped).
     """
     n, m = H.shape[0], A.shape[0]
@@ -126,21 +185,24 @@ def _factor(H, A, nv, L, Y, S, diag, has_f) -> bool:
         for j in range(nv, n):
             if H[i, j] != 0.0 or H[j, i] != 0.0:
                 return False
-    diag[0], diag[1] = _is_diagonal(H, 0, nv), _is_diagonal(H, nv, n)
-    if not (_cholesky(H, L, 0, nv, diag[0]) and _cholesky(H, L, nv, n, diag[1])):
+    nc[0] = 0
+    nc[1] = _coupling(H, 0, nv, cpl, idx, 0)
+    nc[2] = _coupling(H, nv, n, cpl, idx, nc[1])
+    if not (_cholesky(H, L, 0, nv, cpl, idx, nc[0], nc[1])
+            and _cholesky(H, L, nv, n, cpl, idx, nc[1], nc[2])):
         return False
     for e in range(m):
         y = Y[e]
         for i in range(n):
             y[i] = A[e, i]
-        _forward(L, y, 0, nv, diag[0])
+        _forward(L, y, 0, nv, cpl, idx, nc[0], nc[1])
         has_f[e] = False
         for i in range(nv, n):
             if y[i] != 0.0:
                 has_f[e] = True
                 break
         if has_f[e]:
-            _forward(L, y, nv, n, diag[1])
+            _forward(L, y, nv, n, cpl, idx, nc[1], nc[2])
     for a in range(m):
         for c in range(a + 1):
             top = n if has_f[a] and has_f[c] else nv
@@ -148,11 +210,11 @@ def _factor(H, A, nv, L, Y, S, diag, has_f) -> bool:
             for i in range(top):
                 s += Y[a, i] * Y[c, i]
             S[a, c] = s
-    return _cholesky(S, S, 0, m, False)  # in place: column j reads S[j:, j] before overwriting it
+    return _cholesky_dense(S, m)
 
 
 @_jit
-def _step(L, Y, S, nv, diag, has_f, rhs_x, rhs_eq, x, lam, w) -> None:
+def _step(L, Y, S, nv, cpl, idx, nc, has_f, rhs_x, rhs_eq, x, lam, w) -> None:
     """Solve [H A^T; A 0] [x; lam] = [rhs_x; rhs_eq] with the factors of `_factor`.
 
     x = L^-T (w - Y^T lam) with w = L^-1 rhs_x and S S^T lam = Y w - rhs_eq.
@@ -160,38 +222,37 @@ def _step(L, Y, S, nv, diag, has_f, rhs_x, rhs_eq, x, lam, w) -> None:
     n, m = x.shape[0], lam.shape[0]
     for i in range(n):
         w[i] = rhs_x[i]
-    _forward(L, w, 0, nv, diag[0])
-    _forward(L, w, nv, n, diag[1])
+    _forward(L, w, 0, nv, cpl, idx, nc[0], nc[1])
+    _forward(L, w, nv, n, cpl, idx, nc[1], nc[2])
     for e in range(m):
         s = -rhs_eq[e]
         for i in range(n if has_f[e] else nv):
             s += Y[e, i] * w[i]
         lam[e] = s
-    _forward(S, lam, 0, m, False)
-    _backward(S, lam, 0, m, False)
+    _solve_dense(S, lam, m)
     for i in range(n):
         x[i] = w[i]
     for e in range(m):
         for i in range(n if has_f[e] else nv):
             x[i] -= Y[e, i] * lam[e]
-    _backward(L, x, 0, nv, diag[0])
-    _backward(L, x, nv, n, diag[1])
+    _backward(L, x, 0, nv, cpl, idx, nc[0], nc[1])
+    _backward(L, x, nv, n, cpl, idx, nc[1], nc[2])
 
 
 @_jit
-def _kkt(H, g, A, b, C, l, u, tol, n_vdot_free, L, Y, S, w, r, r_eq, dx, dlam, diag, has_f, nv,
-         x, lam) -> int:
+def _kkt(H, g, A, b, C, l, u, tol, n_vdot_free, L, Y, S, w, r, r_eq, dx, dlam, cpl, idx, nc,
+         has_f, nv, x, lam) -> int:
     n, m = H.shape[0], A.shape[0]
-    if not _factor(H, A, nv, L, Y, S, diag, has_f):
+    if not _factor(H, A, nv, L, Y, S, cpl, idx, nc, has_f):
         return SINGULAR
     for i in range(n):
         r[i] = -g[i]
-    _step(L, Y, S, nv, diag, has_f, r, b, x, lam, w)
+    _step(L, Y, S, nv, cpl, idx, nc, has_f, r, b, x, lam, w)
     # one refinement: residuals of both KKT rows (H block-diagonal), solved with the same factors
     for i in range(n):
         j0, j1 = (0, nv) if i < nv else (nv, n)
         s = -g[i]
-        if (diag[0] and i < nv) or (diag[1] and i >= nv):
+        if not cpl[i]:  # a decoupled index: its row of H is its diagonal entry
             s -= H[i, i] * x[i]
         else:
             for j in range(j0, j1):
@@ -204,7 +265,7 @@ def _kkt(H, g, A, b, C, l, u, tol, n_vdot_free, L, Y, S, w, r, r_eq, dx, dlam, d
         r_eq[e] = s
         for j in range(n if has_f[e] else nv):
             r[j] -= A[e, j] * lam[e]
-    _step(L, Y, S, nv, diag, has_f, r, r_eq, dx, dlam, w)
+    _step(L, Y, S, nv, cpl, idx, nc, has_f, r, r_eq, dx, dlam, w)
     for i in range(n):
         x[i] += dx[i]
         if not np.isfinite(x[i]):
@@ -231,12 +292,13 @@ def kkt_solve(H: np.ndarray, g: np.ndarray, A: np.ndarray, b: np.ndarray, C: np.
     n_force_rows: the first rows of C have a zero vdot part (C[:n_force_rows, :nv] == 0, the
     friction rows of wbc.qp), so their check skips it."""
     return _kkt(H, g, A, b, C, l, u, tol, n_force_rows, buf.L, buf.Y, buf.S, buf.w, buf.r,
-                buf.r_eq, buf.dx, buf.dlam, buf.diag, buf.has_f, buf.nv, x, buf.lam)
+                buf.r_eq, buf.dx, buf.dlam, buf.cpl, buf.idx, buf.nc, buf.has_f, buf.nv, x,
+                buf.lam)
 
 
 @_jit
 def _active(H, g, A, b, C, l, u, tol, n_force_rows, rows, upper, k, A_ext, b_ext, L, Y, S, w, r,
-            r_eq, dx, dlam, diag, has_f, nv, x, lam) -> int:
+            r_eq, dx, dlam, cpl, idx, nc, has_f, nv, x, lam) -> int:
     m0 = A.shape[0]
     for e in range(m0):
         for j in range(A.shape[1]):
@@ -247,7 +309,7 @@ def _active(H, g, A, b, C, l, u, tol, n_force_rows, rows, upper, k, A_ext, b_ext
             A_ext[m0 + i, j] = C[rows[i], j]
         b_ext[m0 + i] = u[rows[i]] if upper[i] else l[rows[i]]
     out = _kkt(H, g, A_ext, b_ext, C, l, u, tol, n_force_rows, L, Y, S, w, r, r_eq, dx, dlam,
-               diag, has_f, nv, x, lam)
+               cpl, idx, nc, has_f, nv, x, lam)
     if out != ACCEPTED:
         return out
     for i in range(k):  # C x <= u active: lam >= 0; C x >= l active: lam <= 0
@@ -268,8 +330,8 @@ def active_set_solve(H: np.ndarray, g: np.ndarray, A: np.ndarray, b: np.ndarray,
     buf = active.buf
     return _active(H, g, A, b, C, l, u, tol, n_force_rows, active.rows, active.upper, k,
                    active.A[:m], active.b[:m], buf.L, buf.Y[:m], active.S[:m * m].reshape(m, m),
-                   buf.w, buf.r, buf.r_eq[:m], buf.dx, buf.dlam[:m], buf.diag, buf.has_f[:m],
-                   buf.nv, x, buf.lam[:m])
+                   buf.w, buf.r, buf.r_eq[:m], buf.dx, buf.dlam[:m], buf.cpl, buf.idx, buf.nc,
+                   buf.has_f[:m], buf.nv, x, buf.lam[:m])
 
 
 class ActiveSet:
