@@ -19,6 +19,9 @@ from wbc.qp import ModeQP
 from wbc.state import WholeBodyState
 from wbc.types import SIDES, SwingTarget, WBCCommand, WBCConfig, WBCOutput
 
+FAST_PATH = "FAST_PATH"  # WBCOutput.qp_status of a tick solved by wbc.kkt (no ProxQP call)
+ACTIVE_SET = "ACTIVE_SET"  # solved by wbc.kkt with the last ProxQP solution's active rows
+
 
 def _mode_key(stance) -> tuple[str, ...]:
     key = tuple(s for s in SIDES if s in stance)
@@ -31,6 +34,10 @@ class WholeBodyController:
     """Whole-body QP controller of `robot` (a robots.Robot), run at every MuJoCo step.
 
     Usage: out = controller.step(WBCCommand(p_c_cmd=...)); robot.mj_data.ctrl[:] = out.tau.
+    `fast_path` counts the ticks whose equality-constrained optimum held every inequality (the
+    exact optimum, no ProxQP call: wbc.kkt), `active_set` those solved exactly with the rows
+    active at the last ProxQP solution as equalities, `proxqp_solves` the others (ProxQP, the
+    fallback);
     `failures` counts the ticks whose QP did not return PROXQP_SOLVED with a finite result;
     `limited_solves` the ticks solved with the torque-limit rows (a limit bound, or the problem
     without them had no solution; wbc.qp);
@@ -57,7 +64,10 @@ class WholeBodyController:
                       for k in (SIDES, SIDES[:1], SIDES[1:])}
         self.kp_fb, self.kd_fb = pd_gains(robot)
         self.failures, self.ticks = 0, 0
-        self.limited_solves = 0  # ticks solved with the torque rows (see wbc.qp)
+        self.fast_path = 0  # ticks solved by the equality-constrained KKT system (wbc.kkt)
+        self.active_set = 0  # ticks solved by it with the last ProxQP active rows added
+        self.proxqp_solves = 0  # ticks where an inequality bound: ProxQP (the fallback)
+        self.limited_solves = 0  # of those, ticks solved with the torque rows (see wbc.qp)
         self._tau_prev: np.ndarray | None = None
         self._stance_prev: tuple[str, ...] = SIDES
         self._hold: dict[str, SwingTarget] = {}
@@ -79,6 +89,8 @@ class WholeBodyController:
             k: np.array([i for i, s in enumerate(SIDES) if s not in k], dtype=np.int64)
             for k in self.modes}
         self._caps = {k: np.zeros(len(k)) for k in self.modes}
+        # stance sides -> (first, last + 1) sole index, the stacked buffers' rows of fill_mode
+        self._span = {k: (SIDES.index(k[0]), SIDES.index(k[-1]) + 1) for k in self.modes}
         self._a_swing = np.zeros((len(SIDES), 6))
         c = self.cfg
         self._par = np.zeros(kernels.N_PAR)
@@ -93,6 +105,19 @@ class WholeBodyController:
                                   *(3 * [self.cfg.w_angmom])])
         if self.cfg.compiled:
             self._warm_up()
+
+    def reset_counts(self) -> None:
+        """Zero the tick counters (ticks, fast_path, active_set, proxqp_solves, limited_solves,
+        failures)."""
+        self.ticks = self.fast_path = self.active_set = self.proxqp_solves = 0
+        self.limited_solves = 0
+        self.failures = 0
+
+    def counts(self) -> dict[str, int]:
+        """The tick counters since the last reset_counts: how each tick was solved."""
+        return {"ticks": self.ticks, "fast_path": self.fast_path, "active_set": self.active_set,
+                "fallback": self.proxqp_solves, "torque_limited": self.limited_solves,
+                "failures": self.failures}
 
     def _warm_up(self) -> None:
         """Compile (or load from numba's cache) the kernels for these exact array types now, so
@@ -117,12 +142,22 @@ class WholeBodyController:
         mode = self.modes[key]
         a_com = self._build(mode, cmd)
         t1 = time.perf_counter()
-        ok, qp_status, iters = mode.solve_free()
-        tau = self._torques(mode) if ok else None
-        if not ok or self._excess > 0.0:  # a torque row is active, or no solution: whole QP
-            self.limited_solves += 1
-            ok, qp_status, iters = mode.solve()
-            tau = self._torques(mode) if ok else tau
+        if mode.solve_fast():  # no inequality binds: the KKT solution is the optimum
+            self.fast_path += 1
+            ok, qp_status, iters = True, FAST_PATH, 0
+            tau = self._torques(mode)
+        elif mode.solve_active():  # the last ProxQP solution's active rows still hold
+            self.active_set += 1
+            ok, qp_status, iters = True, ACTIVE_SET, 0
+            tau = self._torques(mode)
+        else:
+            self.proxqp_solves += 1
+            ok, qp_status, iters = mode.solve_free()
+            tau = self._torques(mode) if ok else None
+            if not ok or self._excess > 0.0:  # a torque row is active, or no solution: whole QP
+                self.limited_solves += 1
+                ok, qp_status, iters = mode.solve()
+                tau = self._torques(mode) if ok else tau
         t2 = time.perf_counter()
         self.ticks += 1
         if ok:
@@ -133,16 +168,16 @@ class WholeBodyController:
         return self._output(mode, ok, qp_status, iters, tau, a_com, t0, t1, t2)
 
     def _output(self, mode, ok, qp_status, iters, tau, a_com, t0, t1, t2) -> WBCOutput:
-        x = mode.x
+        x = mode.x.copy()  # the output's own: vdot and forces are views of it
         f = x[self.nv:].reshape(-1, 4, 3)
-        forces = {s: f[i].copy() for i, s in enumerate(mode.stance)}
-        f_sum = f.sum(axis=(0, 1))
+        com_acc = f.reshape(-1, 3).sum(axis=0)
+        com_acc /= self.st.mass
+        com_acc += self.gravity
         return WBCOutput(
             tau=tau, status="solved" if ok else "fallback", qp_status=qp_status, qp_iter=iters,
             qp_solve_us=(t2 - t1) * 1e6, tick_us=(time.perf_counter() - t0) * 1e6,
-            com_acc_cmd=a_com, com_acc_qp=f_sum / self.st.mass + self.gravity, forces=forces,
-            vdot=x[:self.nv].copy(), tau_excess=self._excess if ok else 0.0,
-            build_us=(t1 - t0) * 1e6,
+            com_acc_cmd=a_com, com_acc_qp=com_acc, forces=dict(zip(mode.stance, f, strict=True)),
+            vdot=x[:self.nv], tau_excess=self._excess if ok else 0.0, build_us=(t1 - t0) * 1e6,
         )
 
     # ------------------------------------------------------------------ problem
@@ -189,7 +224,7 @@ class WholeBodyController:
         caps = self._caps[key]
         for i, side in enumerate(key):
             caps[i] = self._fz_cap(side, cmd)
-        s0, s1 = SIDES.index(key[0]), SIDES.index(key[-1]) + 1
+        s0, s1 = self._span[key]
         kernels.fill_mode(
             mode.H, mode.g, mode.A, mode.b, mode.C, mode.l, mode.u, self._diag[key], mode.n_fric,
             s0, s1, caps, self._par, st.M, st.nle, st.J_all, st.drift_all, st.vel_all, st.pos_all,
