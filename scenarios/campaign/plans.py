@@ -4,7 +4,8 @@ the validation's (the whole envelope afresh, other seeds).
 Each certified field is drawn independently per run: a range uniformly (rounded to the quantum
 its field needs: 1 ms for times, 0.01 m/s for speeds, 0.1 mm for magnitudes), a list of choices
 uniformly, ``"any"`` (the emergency stop) as no stop for half of the runs and a uniform instant
-of the run for the other half. One run in four (the calibration's ``corner_every``) is a corner: every magnitude at the top of its
+of the run for the other half. One run in four (the calibration: one in ``corner_every``) is a
+corner: every magnitude at the top of its
 range (the largest disturbances, the fastest walk of its cell, the longest delay), the events
 that dominate the WBC's error (touch-downs at speed, stops) being kept random. The base of both
 is the envelope's family with the fields of the catalogue's ``walk`` left at their defaults.

@@ -497,17 +497,3 @@ def test_instant_supports_connect_across_phases():
 
 
 
-
-def test_a_second_stop_keeps_the_first_ones_last_step():
-    """The walk's own end is a stop at its last lift-off; an emergency stop later in that step
-    must not add a step (it did, and the MPC went infeasible: 5 of 540 envelope runs)."""
-    mpc = RobustWalkingMPC(MODEL, TAU, GAINS, WALK, TIGHT, TIGHT)
-    early = WALK.t_start + 0.1 * WALK.t_single
-    late = WALK.t_start + 0.9 * WALK.t_single
-    mpc.stop(early)
-    first = mpc.timing.stop_step
-    mpc.stop(late)
-    assert mpc.timing.stop_step == first == 0
-    fresh = RobustWalkingMPC(MODEL, TAU, GAINS, WALK, TIGHT, TIGHT)
-    fresh.stop(late)  # alone, a late stop does take one more step
-    assert fresh.timing.stop_step == 1

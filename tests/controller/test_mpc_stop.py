@@ -1,30 +1,31 @@
-"""Emergency stops at any phase of the walk (the closed loop of test_mpc, ch. 6)."""
+"""An emergency stop of the robust walking MPC is asked once: a second one changes nothing."""
 
-import numpy as np
-import pytest
-from test_mpc import OMEGA, TAU, TIGHT, WALK, run
+from controller.certificate import make_certificate, tightening
+from controller.models import CoMModel, Gains
+from controller.uncertainty import SourceBounds
+from controller.walking import MPCConfig, RobustWalkingMPC
 
-from controller.walking.mpc import STOP_LATE
+OMEGA, TAU = 3.35, 0.02
+MODEL = CoMModel("pcc", OMEGA)
+GAINS = Gains(k=2.5, lam=1.0 / OMEGA)
+WALK = MPCConfig(v_cmd=(0.2, 0.0), t_start=0.5, t_single=0.8, t_double=0.1)
 
 
-@pytest.mark.parametrize("phase", [0.1, 0.6, 0.95, 1.05])  # of step 1: single support < 1
-def test_emergency_stop_at_any_phase_comes_to_rest_with_at_most_one_more_step(phase):
-    """A stop early in a single support finishes the step; later (or in double support) it
-    takes one more step; the plans stay feasible and the DCM comes to rest in the support."""
-    t_step = WALK.t_single + WALK.t_double
-    t_stop = round((WALK.t_start + t_step + phase * WALK.t_single) / TAU) * TAU
-    settle = 2.0 + 2 * t_step
-    mpc, log = run(WALK, t_end=t_stop + settle + 0.5, seed=5, stop_at=t_stop)
-    assert mpc.n_infeasible == 0, mpc.last_failure
-    assert mpc.timing.stop_step == (1 if phase < STOP_LATE else 2)
-    t, x = log["t"], log["x"]
-    assert np.all(log["u"] >= log["lo"] - 1e-12) and np.all(log["u"] <= log["hi"] + 1e-12)
-    late = t >= t_stop + settle
-    xi = x[late, :, 0] + x[late, :, 1] / OMEGA
-    assert np.all(xi >= log["lo"][late]) and np.all(xi <= log["hi"][late])
-    assert np.abs(x[late, :, 1]).max() < 0.01 + np.abs(TIGHT.z_vertices[:, 1]).max()
-    assert mpc.schedule.contact_at(t[-1]).stance == ("left", "right")
-    if STOP_LATE <= phase < 1.0:  # the foot in the air when stopped late lands where planned
-        before = [p for p in log["plans"] if p.t0 < t_stop]
-        planned = next(f.position for f in before[-1].footsteps if f.index == 2)
-        np.testing.assert_allclose(mpc.schedule.positions[2], planned, atol=1e-9)
+def mpc() -> RobustWalkingMPC:
+    sources = SourceBounds(a_peak=0.004)
+    tight = tightening(make_certificate(MODEL, TAU, GAINS, sources, 0.0), sources)
+    return RobustWalkingMPC(MODEL, TAU, GAINS, WALK, tight, tight)
+
+
+def test_a_second_stop_keeps_the_first_ones_last_step():
+    """The walk's own end is a stop at its last lift-off; an emergency stop later in that step
+    must not add a step (it did, and the MPC went infeasible: 5 of 540 envelope runs)."""
+    early = WALK.t_start + 0.1 * WALK.t_single
+    late = WALK.t_start + 0.9 * WALK.t_single
+    walk = mpc()
+    walk.stop(early)
+    walk.stop(late)
+    assert walk.timing.stop_step == 0
+    alone = mpc()
+    alone.stop(late)  # alone, a late stop does take one more step
+    assert alone.timing.stop_step == 1

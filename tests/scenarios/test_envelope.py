@@ -42,7 +42,6 @@ def test_the_shipped_walks_are_inside_the_walking_envelope_and_standing_has_none
 @pytest.mark.parametrize(("changes", "message"), [
     ({"tau": 0.005}, r"tau: 0\.005 outside the certified one of 0\.01, 0\.02"),
     ({"walk.speed": 0.35}, r"walk\.speed: 0\.35 outside the certified \[0, 0\.3\]"),
-    ({"tau": 0.01}, r"cell tau=0\.01,speed<=0\.2 excluded from the envelope \(calibrated"),
     ({"actuation.peak": 0.003}, r"actuation\.peak: 0\.003 outside the certified \[0, 0\.002\]"),
     ({"walk.t_single": 0.6}, r"walk\.t_single: 0\.6 differs from the calibrated default 0\.8"),
     ({"certificate.wbc_budget": 0.001}, r"certificate\.wbc_budget: 0\.001 differs"),
@@ -102,7 +101,8 @@ def test_the_calibration_sample_fills_every_cell_and_runs_uncertified():
     assert campaign.uncertified
     # corners: some runs carry every magnitude at its top
     assert any(sc.actuation.peak == 0.002 and sc.model_error.peak == 0.002
-               and sc.delay.seconds == 0.02 for sc in per_cell["tau=0.01,speed<=0.1"])
+               and sc.delay.seconds == envelope.certified["delay.seconds"].high
+               for sc in per_cell["tau=0.01,speed<=0.1"])
 
 
 def test_the_validation_sample_is_inside_the_envelope_and_never_the_calibrations():
@@ -170,3 +170,16 @@ def test_an_excluded_cell_is_outside_and_never_sampled(tmp_path):
     path.write_text(WALKING.read_text() + '\n[[excluded]]\ncells = ["tau=0.3"]\nreason = "x"\n')
     with pytest.raises(ScenarioError, match=r"'tau=0\.3' is not a cell"):
         load_envelope(path)
+
+
+def test_a_scenario_in_an_excluded_cell_is_refused_with_the_reason(tmp_path, monkeypatch):
+    import scenarios.envelope
+
+    path = tmp_path / "cut.toml"
+    path.write_text(WALKING.read_text().split("[[excluded]]")[0] + (
+        '\n[[excluded]]\ncells = ["tau=0.02,speed<=0.2"]\nreason = "measured: too big"\n'))
+    monkeypatch.setattr(scenarios.envelope, "envelopes", lambda: [load_envelope(path)])
+    with pytest.raises(ScenarioError, match=r"cell tau=0\.02,speed<=0\.2 excluded from the "
+                       r"envelope \(measured: too big\)"):
+        refuse_outside(judge(walk()))
+    assert judge(walk(**{"walk.speed": 0.25})).certified
