@@ -120,3 +120,38 @@ def write_envelope_budget(envelope: Envelope, robot: str, rows: list[dict],
     old = budget(robot).get("envelopes", {})
     update_budget(robot, {"envelopes": {**old, envelope.name: table}})
     return table
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Print an envelope's calibrated cells (``python -m tools.envelope_budget NAME``)."""
+    import argparse
+
+    from scenarios.envelope import ENVELOPE_DIR, load_envelope
+    from wbc.budget import budget
+
+    parser = argparse.ArgumentParser(
+        prog="python -m tools.envelope_budget",
+        description="Print the calibrated WBC budget cells of an envelope (written by "
+        "python -m tools.calibrate --envelope NAME), with their corner verdicts.")
+    parser.add_argument("envelope", nargs="?", default="talos_walking",
+                        help="scenarios/envelopes/NAME.toml (default talos_walking)")
+    args = parser.parse_args(argv)
+    envelope = load_envelope(ENVELOPE_DIR / f"{args.envelope}.toml")
+    table = budget(envelope.applies["robot"]).get("envelopes", {}).get(envelope.name)
+    if table is None:
+        print(f"envelope {envelope.name}: not calibrated (python -m tools.calibrate "
+              f"--envelope {args.envelope})")
+        return 2
+    print(f"{'cell':24s} {'runs':>4s} {'zoh mm':>7s} {'impulse mm s':>12s} {'w_perp mm':>9s} "
+          f"{'corner bound mm':>15s}  verdict")
+    for key, cell in table["cells"].items():
+        verdict = "excluded" if key in envelope.excluded else (
+            "certified" if cell["corner"]["certifiable"] else "NOT certifiable")
+        print(f"{key:24s} {cell['runs']:4d} {cell['zoh'] * 1e3:7.2f} "
+              f"{cell['impulse'] * 1e3:12.4f} {cell['w_perp'] * 1e3:9.4f} "
+              f"{cell['corner']['pc_bound_m'] * 1e3:15.1f}  {verdict}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -86,7 +86,7 @@ def test_resuming_skips_complete_runs(lin_local):
 def test_crashes_errors_and_timeouts_are_recorded_and_redone(tmp_path, monkeypatch):
     real_run = scenarios.runner.run
 
-    def flaky(scenario, out, quiet=False, budget=None, force=False):
+    def flaky(scenario, out, quiet=False, budget=None, force=False, uncertified=False):
         if scenario.seed == 2:
             os.kill(os.getpid(), signal.SIGKILL)  # the run's process dies
         if scenario.seed == 3:
@@ -95,7 +95,7 @@ def test_crashes_errors_and_timeouts_are_recorded_and_redone(tmp_path, monkeypat
             time.sleep(60)
         if scenario.seed == 5:
             raise ModelError("gains: no stable gains for this tau")
-        return real_run(scenario, out, quiet, budget, force)
+        return real_run(scenario, out, quiet, budget, force, uncertified)
 
     # the pool's workers are forked from this process: they run the patched runner
     monkeypatch.setattr(scenarios.runner, "run", flaky)

@@ -20,6 +20,8 @@ from scenarios.progress import Progress
 
 pytestmark = pytest.mark.slow  # MuJoCo closed loops
 DURATION = 1.0
+STAND_TAU = catalog.load("stand-worst-case").tau  # [s]
+WALK_TAU = catalog.load("walk").tau  # [s]
 
 
 def short(name: str, **overrides):
@@ -119,10 +121,10 @@ def test_the_figure_draws_each_error_against_its_runs_bound(runs):
         ("xi_y", "m"), ("pc_x", "m"), ("pc_y", "m"), ("Z_x", "1"), ("Z_y", "1"))}
     for title, ax in panels.items():
         key = title.split()[0]
-        for n, summary in enumerate((s_sum, w_sum)):
+        for n, (summary, tau) in enumerate(((s_sum, STAND_TAU), (w_sum, WALK_TAU))):
             v = summary["variables"][key]
             error = np.asarray(ax.lines[n].get_ydata())
-            assert len(error) in (round(DURATION / 0.01), round(DURATION / 0.01) + 1)
+            assert len(error) in (round(DURATION / tau), round(DURATION / tau) + 1)
             assert np.max(np.abs(error)) == pytest.approx(v["max_error"], rel=1e-9)
             bounds = sorted({round(seg[0][1], 15) for seg in ax.collections[n].get_segments()})
             # the Z gauge is >= 0: its band is its upper bound only
@@ -203,7 +205,7 @@ def ranges(path) -> dict[str, tuple[float, float]]:
 def test_the_recording_has_every_entity_over_the_run(runs):
     walk = runs["walk"][0]
     got = ranges(walk / "recording.rrd")
-    last_tick = DURATION - 0.01
+    last_tick = DURATION - WALK_TAU
     expect = {}
     for axis in ("x", "y"):
         for var in ("c", "cdot", "xi", "pc", "Z"):

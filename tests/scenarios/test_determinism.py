@@ -33,7 +33,7 @@ def test_two_processes_give_bit_identical_feedback(tmp_path):
                                str(out), "--quiet"], capture_output=True, text=True)
         assert done.returncode == 0, done.stderr
         runs.append(_feedback_bytes(out / "data.mcap"))
-    assert len(runs[0]) == 200
+    assert len(runs[0]) == round(sc.duration / sc.tau)
     for i, (a, b) in enumerate(zip(*runs, strict=True)):
         assert a == b, f"/feedback message {i} differs"
 
