@@ -102,7 +102,7 @@ def test_the_calibration_sample_fills_every_cell_and_runs_uncertified():
     # corners: some runs carry every magnitude at its top
     assert any(sc.actuation.peak == 0.002 and sc.model_error.peak == 0.002
                and sc.delay.seconds == envelope.certified["delay.seconds"].high
-               for sc in per_cell["tau=0.01,speed<=0.1"])
+               for sc in per_cell["tau=0.02,speed<=0.1"])
 
 
 def test_the_validation_sample_is_inside_the_envelope_and_never_the_calibrations():
