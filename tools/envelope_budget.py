@@ -83,9 +83,15 @@ def corner_check(envelope: Envelope, key: str, cell: dict) -> dict:
     speed = float(key.split("<=")[1]) if "<=" in key else 0.0
     speed = min(speed, envelope.certified["walk.speed"].high) if "walk.speed" in \
         envelope.certified else speed
-    scenario = corner_scenario(envelope, tau, speed, {
-        "wbc_budget": cell["zoh"], "wbc_instantaneous": cell["instantaneous"],
-        "w_perp": cell["w_perp"], "wbc_impulse": cell["impulse"]})
+    from scenarios.spec import ScenarioError
+
+    try:
+        scenario = corner_scenario(envelope, tau, speed, {
+            "wbc_budget": cell["zoh"], "wbc_instantaneous": cell["instantaneous"],
+            "w_perp": cell["w_perp"], "wbc_impulse": cell["impulse"]})
+    except ScenarioError as exc:  # a budget past its field's range: a run broke down
+        return {"certifiable": False, "binding": f"budget out of range ({exc})", "axis": "",
+                "slack": float("-inf"), "limit": 0.0, "pc_bound_m": float("inf")}
     found = assess(scenario)
     binding = found.binding
     return {"certifiable": bool(binding.slack > 0.0), "binding": binding.what,

@@ -183,3 +183,16 @@ def test_a_scenario_in_an_excluded_cell_is_refused_with_the_reason(tmp_path, mon
                        r"envelope \(measured: too big\)"):
         refuse_outside(judge(walk()))
     assert judge(walk(**{"walk.speed": 0.25})).certified
+
+
+def test_a_cell_whose_budget_left_its_range_is_not_certifiable():
+    """A calibration run that broke down (a 1.3 m departure) makes its cell's budget leave the
+    schema's range: the corner check says so instead of raising."""
+    from tools.envelope_budget import corner_check
+
+    envelope = load_envelope(WALKING)
+    cell = {"zoh": 0.002, "instantaneous": 1.33, "w_perp": 1e-5, "impulse": 3e-4}
+    verdict = corner_check(envelope, "tau=0.02,speed<=0.2", cell)
+    assert not verdict["certifiable"] and "out of range" in verdict["binding"]
+    assert corner_check(envelope, "tau=0.02,speed<=0.2", {**cell, "instantaneous": 0.02})[
+        "certifiable"]
