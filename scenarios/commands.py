@@ -58,6 +58,32 @@ def run_scenario(name_or_path: str, out: str | None, quiet: bool, overrides: dic
     return exits.OK if summary["passed"] else exits.FAILED
 
 
+def _print_between(run_dir: Path) -> bool:
+    """The 1 ms check of a MuJoCo run (``scenarios.between``), one line; True on a violation.
+    A run it does not apply to (the linear plant, Pd->XP, no 1 ms states) says why."""
+    from scenarios import schema
+    from scenarios.between import write_between
+    from scenarios.logcheck import IncompleteLogError
+
+    sc = schema.load(run_dir / "scenario.toml")
+    if sc.plant != "mujoco" or sc.model == "pdxp":
+        return False  # the linear plant flows exactly under its held input; Pd->XP: refused
+    try:
+        result = write_between(run_dir)
+    except IncompleteLogError as exc:
+        print(f"between the instants: not checked ({exc})")
+        return False
+    bound_violations = sum(v["violations"] for v in result.variables.values())
+    utils = ", ".join(f"{k} {v['utilisation']:.3f}" for k, v in result.variables.items())
+    allowed = (f"impulse {result.impulse_max * 1e3:.3g} of {result.impulse * 1e3:.3g} mm s"
+               if result.impulse > 0.0 else
+               f"departure {result.deviation_max * 1e3:.3g} of {result.deviation * 1e3:.3g} mm")
+    print(f"between the instants (every 1 ms step, {result.steps} steps): bound violations "
+          f"{bound_violations}, assumption violations {result.assumption_violations} ({allowed}); "
+          f"utilisation of the bound over a period: {utils}")
+    return bool(bound_violations or result.assumption_violations)
+
+
 def _ticks(summary: dict) -> int:
     """Feedback ticks logged (a sweep's summary has them per run)."""
     if "sweep" in summary:
@@ -89,16 +115,20 @@ def check_log(run_dir: Path) -> int:
         return exits.BAD_INPUT
     results = check(run_dir)
     sweep = len(results) > 1 or next(iter(results)) != run_dir.name
+    failed = False
     for name, result in results.items():
         if sweep:
             print(f"== {name}")
         print_table(result.variables, result.assumption_violations)
         if result.fell:
             print("FELL")
-        verdict = "passed" if result.passed else "FAILED" if result.violated or result.fell \
-            else "INCOMPLETE"  # no violation in the ticks there are, but not the whole run
+        between_bad = _print_between(run_dir / name if sweep else run_dir)
+        violated = result.violated or between_bad
+        verdict = "passed" if result.passed and not between_bad else "FAILED" \
+            if violated or result.fell else "INCOMPLETE"  # no violation so far, run cut short
         print(f"check: {verdict}")
-    if any(r.violated or r.fell for r in results.values()):
+        failed = failed or violated or result.fell
+    if failed:
         return exits.FAILED
     for name, result in results.items():
         if result.incomplete:

@@ -51,4 +51,27 @@ def test_a_walk_inside_runs_certified_with_its_cells_budget_logged(tmp_path, cap
     assert logged.wbc_budget == budget.zoh and logged.wbc_impulse == budget.impulse
     assert logged.wbc_instantaneous == budget.instantaneous and logged.w_perp == budget.w_perp
     assert envelope_of(schema.load(out / "scenario.toml")).name == "talos-walking"
+    capsys.readouterr()
     assert cli(["check", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "between the instants (every 1 ms step, 300 steps): bound violations 0, assumption " \
+        "violations 0 (impulse" in printed and "check: passed" in printed
+    between = json.loads((out / "between.json").read_text())
+    assert between["impulse_m_s"] == budget.impulse and between["passed"]
+
+
+def test_check_fails_a_run_whose_1ms_states_break_their_bound(tmp_path, monkeypatch, capsys):
+    import scenarios.between
+    from scenarios.between import BetweenResult
+
+    out = tmp_path / "run"
+    assert cli(["run", str(scenario_file(tmp_path, tau=0.02)), "--out", str(out),
+                "--quiet"]) == 0
+    broken = BetweenResult({"c_x": {"max_error": 2.0, "bound": 1.0, "sampled_bound": 1.0,
+                                    "utilisation": 2.0, "violations": 3}}, 1, 0.0, 300, 0.0,
+                           1e-4, 2e-4)
+    monkeypatch.setattr(scenarios.between, "write_between", lambda run_dir: broken)
+    capsys.readouterr()
+    assert cli(["check", str(out)]) == 1
+    printed = capsys.readouterr().out
+    assert "bound violations 3, assumption violations 1" in printed and "check: FAILED" in printed
