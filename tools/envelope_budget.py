@@ -10,7 +10,9 @@ sample with a provisional budget; from each run it keeps the per-run maxima of
 - ``deviation``: the largest 1 ms departure (recorded; half of it is the instantaneous budget).
 
 A cell's budget for each is the larger of its largest per-run maximum and the (1 - exceedance)
-quantile of a Gumbel law fitted to the per-run maxima (the law of a maximum): a fresh run of
+quantile of a Gumbel law fitted to the per-run maxima (the law of a maximum), fitted to the
+corner runs and to the others apart and the larger taken (validated with one fit on the mixed
+sample, the fast corners exceeded their zoh budget in 4 of 300 runs): a fresh run of
 the cell exceeds it with probability about ``exceedance`` if the fit holds, and validation on
 another sample says whether it does. The margin (budget / largest measured) is thus set by
 the spread of the per-run maxima, not by a constant.
@@ -60,7 +62,7 @@ def cell_budgets(envelope: Envelope, rows: list[dict]) -> dict[str, dict]:
         by_cell[envelope.cell(float(row["tau"]), float(row["walk.speed"]))].append(row)
     cells = {}
     for key, members in sorted(by_cell.items()):
-        fits = {name: gumbel_budget([float(r[col]) for r in members], exceedance)
+        fits = {name: _stratified(envelope, members, col, exceedance)
                 for name, col in MEASURES.items()}
         cells[key] = {
             "zoh": fits["zoh"]["budget"], "impulse": fits["impulse"]["budget"],
@@ -70,6 +72,29 @@ def cell_budgets(envelope: Envelope, rows: list[dict]) -> dict[str, dict]:
             "margin": {k: f["budget"] / f["largest"] if f["largest"] > 0 else 1.0
                        for k, f in fits.items()}}
     return cells
+
+
+def is_corner(envelope: Envelope, row: dict) -> bool:
+    """Every magnitude of the run at the top of its certified range (a corner run)."""
+    from scenarios.campaign.plans import NOT_MAGNITUDES
+
+    tops = [(k, lim.high) for k, lim in envelope.certified.items()
+            if lim.low is not None and k not in NOT_MAGNITUDES and k != "walk.speed"]
+    return all(row.get(k) is not None and abs(float(row[k]) - top) < 1e-12 for k, top in tops)
+
+
+def _stratified(envelope: Envelope, members: list[dict], col: str, exceedance: float) -> dict:
+    """The Gumbel budget of the corner runs and of the others, each fitted alone (the corners'
+    maxima are another law: mixing them under-states its tail), the larger kept."""
+    strata = [[r for r in members if is_corner(envelope, r)],
+              [r for r in members if not is_corner(envelope, r)]]
+    fits = [gumbel_budget([float(r[col]) for r in rows], exceedance)
+            for rows in strata if len(rows) >= MIN_RUNS]
+    if not fits:
+        return gumbel_budget([float(r[col]) for r in members], exceedance)
+    best = max(fits, key=lambda f: f["budget"])
+    return {**best, "largest": max(f["largest"] for f in fits),
+            "strata": [len(rows) for rows in strata]}
 
 
 def corner_check(envelope: Envelope, key: str, cell: dict) -> dict:

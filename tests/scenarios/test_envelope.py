@@ -196,3 +196,29 @@ def test_a_cell_whose_budget_left_its_range_is_not_certifiable():
     assert not verdict["certifiable"] and "out of range" in verdict["binding"]
     assert corner_check(envelope, "tau=0.02,speed<=0.2", {**cell, "instantaneous": 0.02})[
         "certifiable"]
+
+
+def test_corner_runs_are_fitted_apart_and_the_larger_budget_kept():
+    """Ten corner runs (every magnitude at its top) with larger maxima and ten interior ones:
+    the cell's budget is the corner stratum's own Gumbel quantile."""
+    from tools.envelope_budget import is_corner
+
+    envelope = load_envelope(WALKING)
+    tops = {k: lim.high for k, lim in envelope.certified.items()
+            if lim.low is not None and k not in ("duration", "walk.steps", "walk.stop_at",
+                                                 "walk.speed") and not k.endswith(".period")}
+    rng = np.random.default_rng(1)
+    rows = []
+    for i in range(20):
+        corner = i % 2 == 0
+        magnitudes = tops if corner else {k: 0.5 * v for k, v in tops.items()}
+        zoh = (0.006 if corner else 0.001) * (1 + 0.3 * rng.random())
+        rows.append({"status": "ok", "fell": False, "tau": 0.02, "walk.speed": 0.25,
+                     **magnitudes, "wbc_error_max_m": zoh, "between_impulse_max_m_s": 1e-4,
+                     "w_perp_max_m": 1e-5, "between_deviation_max_m": 0.05})
+    assert sum(is_corner(envelope, r) for r in rows) == 10
+    cell = cell_budgets(envelope, rows)["tau=0.02,speed<=0.3"]
+    corners = [r["wbc_error_max_m"] for r in rows if is_corner(envelope, r)]
+    assert cell["zoh"] == pytest.approx(gumbel_budget(corners, 1e-3)["budget"])
+    assert cell["zoh"] >= max(corners)
+    assert cell["fits"]["zoh"]["strata"] == [10, 10]
