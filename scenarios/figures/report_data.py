@@ -161,16 +161,42 @@ def _unique_polygons(messages: list[dict], key: str) -> list[np.ndarray]:
     return out
 
 
-def _unique_points(messages: list[dict]) -> np.ndarray:
-    pts = [p for m in messages for p in m.get("positions", [])]
-    if not pts:
-        return np.zeros((0, 2))
-    return np.unique(np.round(np.asarray(pts, dtype=float)[:, :2], 5), axis=0)
+def _inside_convex(p: np.ndarray, poly: np.ndarray, tol: float) -> bool:
+    """Whether ``p`` lies in the convex polygon ``poly`` (either orientation) up to ``tol`` [m]."""
+    edges = np.roll(poly, -1, axis=0) - poly
+    cross = edges[:, 0] * (p[1] - poly[:, 1]) - edges[:, 1] * (p[0] - poly[:, 0])
+    dist = cross / np.maximum(np.linalg.norm(edges, axis=1), 1e-12)
+    return bool(np.all(dist >= -tol) or np.all(dist <= tol))
+
+
+def _taken_steps(messages: list[dict], supports: list[np.ndarray],
+                 same: float = 0.05) -> np.ndarray:
+    """The footsteps the walk took, one point per step.
+
+    A step is the last plan of a next footstep (``positions[0]``) before the next one differs by
+    more than ``same`` [m] or the plan empties: the plans re-sent at every tick move by
+    millimetres, and the steps planned further ahead are never next. A next footstep re-planned
+    away before it was stood on (the walk stopping) is dropped when supports are logged: a taken
+    step lies in one of the nominal support polygons (``supports``)."""
+    steps: list[np.ndarray] = []
+    current = None
+    for m in messages:
+        pos = m.get("positions", [])
+        nxt = np.asarray(pos[0], dtype=float)[:2] if pos else None
+        if current is not None and (nxt is None or np.linalg.norm(nxt - current) > same):
+            steps.append(current)
+        current = nxt
+    if current is not None:
+        steps.append(current)
+    if supports:
+        steps = [s for s in steps if any(_inside_convex(s, p[:, :2], 0.01) for p in supports)]
+    return np.round(np.asarray(steps), 5) if steps else np.zeros((0, 2))
 
 
 def top_view_data(run: dict) -> dict:
     """The data file of the top view: paths, distinct supports and footsteps."""
+    nominal = _unique_polygons(run["supports"], "nominal")
     return {"t": run["t"], "paths": paths(run),
-            "supports": {"nominal": _unique_polygons(run["supports"], "nominal"),
+            "supports": {"nominal": nominal,
                          "tightened": _unique_polygons(run["supports"], "tightened")},
-            "footsteps": _unique_points(run["footsteps"])}
+            "footsteps": _taken_steps(run["footsteps"], nominal)}

@@ -129,15 +129,27 @@ def _supports(ax, supports: dict) -> None:
             ax.plot(closed[:, 0], closed[:, 1], **style, label=label if i == 0 else None)
 
 
+def _extent(data: dict) -> tuple[float, float]:
+    """Width and height [m] of everything the top view draws."""
+    pts = [p for p in data["paths"].values()] + [np.asarray(data["footsteps"]).reshape(-1, 2)]
+    pts += [p for polys in data["supports"].values() for p in polys]
+    pts = np.vstack([p for p in pts if len(p)]) if any(len(p) for p in pts) else np.zeros((1, 2))
+    return float(np.ptp(pts[:, 0])), float(np.ptp(pts[:, 1]))
+
+
 def top_view(run: dict, data: dict) -> plt.Figure:
     """Footsteps, support polygons (nominal, tightened), CoM, DCM and cCoP paths from above."""
-    fig, ax = plt.subplots(figsize=(8, 7), layout="constrained")
+    extent = _extent(data)
+    ratio = float(np.clip(extent[1] / max(extent[0], 1e-9), 0.1, 1.2))  # height / width
+    fig, ax = plt.subplots(figsize=(10, 9.5 * ratio + 1.9), layout="constrained")
     _supports(ax, data["supports"])
     steps = data["footsteps"]
     if len(steps):
-        ax.plot(steps[:, 0], steps[:, 1], "ks", ms=7, mfc="none", label="footsteps")
-        for i, s in enumerate(steps):
-            ax.annotate(str(i), s, textcoords="offset points", xytext=(5, 5), fontsize=7)
+        ax.plot(steps[:, 0], steps[:, 1], "ks", ms=7, mfc="none", label="footsteps (taken)")
+        for i, s in enumerate(steps):  # one label per step, away from the walk's centre line
+            up = s[1] >= np.median(steps[:, 1])
+            ax.annotate(str(i), s, textcoords="offset points", xytext=(0, 9 if up else -9),
+                        ha="center", va="bottom" if up else "top", fontsize=7)
     pths = data["paths"]
     for name, p in pths.items():
         col, ls, lw = PATH_STYLE.get(name, ("k", "-", 1.0))
@@ -148,9 +160,9 @@ def top_view(run: dict, data: dict) -> plt.Figure:
     _zoom_com(ax, pths)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_aspect("equal", adjustable="box")  # the axes fit the walk: no empty y-range
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="best")
+    fig.legend(fontsize=8, loc="outside lower center", ncol=4)
     absent = [f"no {name} in the log" for name in ("footsteps", "supports") if not run[name]]
     extra = f" ({'; '.join(absent)})" if absent else ""
     ax.set_title("Top view: CoM, DCM and cCoP paths" + extra + "\n" + _title(run), fontsize=9)

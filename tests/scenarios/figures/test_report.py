@@ -144,18 +144,40 @@ def test_supports_and_footsteps_are_drawn_when_logged(lip, tmp_path):
     log.write("/certificate", 0.0, msgs["/certificate"][0])
     foot = [[-0.1, -0.05], [0.1, -0.05], [0.1, 0.05], [-0.1, 0.05]]
     shrunk = [[-0.08, -0.03], [0.08, -0.03], [0.08, 0.03], [-0.08, 0.03]]
-    for m in msgs["/feedback"]:
+    right = [[x, y - 0.1] for x, y in foot]  # the foot of the second step
+    # the plan: (0, 0) then (0, -0.1) are taken, re-planned by millimetres; (0.3, 0.1) is planned
+    # ahead and then next, but the walk stops (re-planned to (0, 0)) before it is stood on
+    fb = msgs["/feedback"]
+    for i, m in enumerate(fb):
         log.write("/feedback", m["t"], m)
         if m["tick"] % 50 == 0:
-            log.write("/supports", m["t"], {"t": m["t"], "nominal": [foot], "tightened": [shrunk]})
-            log.write("/footsteps", m["t"], {"t": m["t"], "positions": [[0.0, 0.1], [0.0, -0.1]]})
+            stage = 4 * i // len(fb)
+            feet = [foot, right][:1 + (stage > 0)]
+            log.write("/supports", m["t"], {"t": m["t"], "nominal": feet, "tightened": [shrunk]})
+            plan = [[[0.0, 1e-3 * (i % 3)], [0.0, -0.1]], [[0.0, -0.1], [0.3, 0.1]],
+                    [[0.3, 0.1]], [[0.0, 0.0]]][stage]
+            log.write("/footsteps", m["t"], {"t": m["t"], "positions": plan})
     log.close()
     files = report.make_report(run2, tmp_path / "rep")
     assert all(p.parent == tmp_path / "rep" for p in files)
     d = json.loads((tmp_path / "rep" / "top_view.json").read_text())
-    assert d["supports"]["nominal"] == [foot]  # repeated polygons drawn once
+    assert d["supports"]["nominal"] == [foot, right]  # repeated polygons drawn once
     assert d["supports"]["tightened"] == [shrunk]
-    assert sorted(map(tuple, d["footsteps"])) == [(0.0, -0.1), (0.0, 0.1)]
+    steps = np.array(d["footsteps"])
+    # one point per step taken (not per re-plan), none planned beyond the walk's last step
+    assert steps.shape == (3, 2)
+    assert abs(steps[0, 0]) < 1e-12 and abs(steps[0, 1]) < 3e-3
+    np.testing.assert_allclose(steps[1:], [[0.0, -0.1], [0.0, 0.0]])
+    # the drawing: one label per footstep, and the y-range is the drawn things' (plus margins)
+    from scenarios.figures import report_data, report_draw
+
+    rd = report_data.load_run(run2)
+    fig = report_draw.top_view(rd, report_data.top_view_data(rd))
+    ax = fig.axes[0]
+    assert sorted(t.get_text() for t in ax.texts) == ["0", "1", "2"]
+    ys = np.concatenate([np.ravel(np.asarray(line.get_ydata(), dtype=float))
+                         for line in ax.lines])
+    assert np.ptp(ax.get_ylim()) < 1.25 * np.ptp(ys)
 
 
 def test_cli_report_and_bad_run_dir(lip, tmp_path, capsys):
