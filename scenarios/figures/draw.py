@@ -160,22 +160,27 @@ def _mrpi_panel(ax, p: dict) -> None:
     ax.plot(closed[:, 0], closed[:, 1], color="0.3", lw=1.0, label="min. RPI set Z (analytic)")
     rak = p["rakovic"]
     rv = np.vstack((rak["vertices"], rak["vertices"][:1])) * scale
-    ax.plot(rv[:, 0], rv[:, 1], "k:", lw=1.6,
-            label=f"Rakovic 2005 outer approx. ($\\epsilon$ = {1e3 * rak['eps']:.2g} mm, "
-                  f"s = {rak['s']})")
+    ax.plot(rv[:, 0], rv[:, 1], "k:", lw=1.6, label="Rakovic 2005 outer approx.")
     chains = p["chains"]
     for j, c in enumerate(chains):
         _draw_chain(ax, c, chains[j - 1] if j else None, scale)
     ax.plot([], [], color="0.35", ls="--", lw=1.0,
-            label=r"one iteration: $z_{n-1} \to A_K z_{n-1}$ (dashed) $\to z_n$"
-                  r" (+$B\hat u$, thick)")
+            label="one iteration: $z_{n-1} \\to A_K z_{n-1}$ (dashed)\n"
+                  r"$\to z_n$ (+$B\hat u$, thick)")
     ax.set_xlabel(r"$\tilde c$ [mm]")
     ax.set_ylabel(r"$\dot{\tilde c}$ [mm/s]")
     ax.grid(alpha=0.3)
     qtxt = ", ".join(f"{re:.2f}" if abs(im) < 1e-12 else f"{re:.2f}{im:+.2f}j"
                      for re, im in p["poles"])
-    ax.set_title(f"poles {qtxt}\n$k$ = {p['k']:.3g}, $\\lambda$ = {p['lam']:.3g} s", fontsize=10)
-    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.11), ncol=2)
+    ax.set_title(f"poles {qtxt}\n$k$ = {p['k']:.3g}, $\\lambda$ = {p['lam']:.3g} s; Rakovic: "
+                 f"$\\epsilon$ = {1e3 * rak['eps']:.2g} mm, s = {rak['s']}", fontsize=10)
+
+
+def _mrpi_legend(fig: plt.Figure, ax, ncol: int) -> None:
+    """One legend for the figure, below its panels (constrained layout makes room for it): the
+    entries are the same in every panel, the per-panel numbers are in the panel titles."""
+    fig.legend(*ax.get_legend_handles_labels(), fontsize=8, loc="outside lower center",
+               ncol=ncol)
 
 
 def fig_4_1(fd: FigureData) -> plt.Figure:
@@ -186,6 +191,7 @@ def fig_4_1(fd: FigureData) -> plt.Figure:
         _mrpi_panel(ax, p)
     axes[0].set_title("both poles positive\n" + axes[0].get_title(), fontsize=10)
     axes[1].set_title("poles of opposite signs\n" + axes[1].get_title(), fontsize=10)
+    _mrpi_legend(fig, axes[0], ncol=4)
     fig.suptitle(f"Figure 4.1: minimum RPI sets of {MODEL_LABEL['pcc']}, real poles "
                  f"($\\tau$ = {1e3 * d['tau']:g} ms, $\\hat u_{{peak}}$ = {1e3 * U_PEAK:g} mm)")
     return fig
@@ -195,6 +201,7 @@ def fig_4_2(fd: FigureData) -> plt.Figure:
     """Fig. 4.2: mRPI set and worst-case sums, complex poles (4.59-4.67)."""
     fig, ax = plt.subplots(figsize=(7.5, 6.2), layout="constrained")
     _mrpi_panel(ax, fd.data["panels"]["complex"])
+    _mrpi_legend(fig, ax, ncol=2)
     ax.set_title(f"Figure 4.2: minimum RPI set of {MODEL_LABEL['pcc']}, complex poles\n"
                  + ax.get_title(), fontsize=10)
     return fig
