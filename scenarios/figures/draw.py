@@ -226,10 +226,44 @@ def _behaviours(ax, x: np.ndarray, lam: np.ndarray, p: dict) -> None:
     ax.contour(xx, ll, real, levels=[0.0], colors="tab:red", linewidths=1.2, linestyles="-.")
 
 
-def _zoom_inset(ax, x: np.ndarray, zoom: dict, verts: np.ndarray) -> None:
+# inset corners tried in turn (axes fractions of the lower-left corner; size INSET_SIZE), and the
+# room its tick labels (left, below) and title (above) take, in axes fractions
+INSET_CORNERS = ((0.08, 0.56), (0.62, 0.56), (0.62, 0.08), (0.08, 0.08))
+INSET_SIZE = (0.34, 0.36)
+INSET_PAD = (0.07, 0.06, 0.05)
+
+
+def inset_corner(x: np.ndarray, lam: np.ndarray, verts: np.ndarray,
+                 avoid: tuple[float, float, float, float]) -> tuple[float, float]:
+    """The first corner where the inset (with its labels) covers neither the gain triangle nor
+    the zoomed box ``avoid`` (x0, x1, lam0, lam1); else the one covering the least triangle."""
+    from matplotlib.path import Path
+    from matplotlib.transforms import Bbox
+
+    tri = Path(np.vstack((verts, verts[:1])), closed=True)
+    to_x = lambda f: x[0] + f * (x[-1] - x[0])  # noqa: E731
+    to_l = lambda f: lam[0] + f * (lam[-1] - lam[0])  # noqa: E731
+    w, h = INSET_SIZE
+    left, below, above = INSET_PAD
+    gx, gl = np.meshgrid(np.linspace(x[0], x[-1], 60), np.linspace(lam[0], lam[-1], 60))
+    inside = tri.contains_points(np.column_stack((gx.ravel(), gl.ravel())))
+    best, covered = INSET_CORNERS[0], np.inf
+    for fx, fl in INSET_CORNERS:
+        box = Bbox([[to_x(fx - left), to_l(fl - below)], [to_x(fx + w), to_l(fl + h + above)]])
+        zoomed = Bbox([[avoid[0], avoid[2]], [avoid[1], avoid[3]]])
+        if not tri.intersects_bbox(box, filled=True) and not box.overlaps(zoomed):
+            return fx, fl
+        hit = ((gx.ravel() >= box.x0) & (gx.ravel() <= box.x1) & (gl.ravel() >= box.y0)
+               & (gl.ravel() <= box.y1) & inside).sum()
+        if hit < covered:
+            best, covered = (fx, fl), hit
+    return best
+
+
+def _zoom_inset(ax, x: np.ndarray, lam: np.ndarray, zoom: dict, verts: np.ndarray) -> None:
     zx, zl = zoom["inv_k"], zoom["lam"]
-    corner = [0.05, 0.55] if zoom["mid"][0] > x.mean() else [0.6, 0.05]
-    axi = ax.inset_axes([*corner, 0.38, 0.4])
+    corner = inset_corner(x, lam, verts, (zx[0], zx[-1], zl[0], zl[-1]))
+    axi = ax.inset_axes([*corner, *INSET_SIZE])
     _behaviours(axi, zx, zl, zoom["field"])
     _triangle(axi, verts, lw=1.5)
     axi.set_xlim(zx[0], zx[-1])
@@ -247,7 +281,7 @@ def behaviour_map(fd: FigureData) -> plt.Figure:
     _behaviours(ax, x, lam, fd.drawn["field"])
     _triangle(ax, d["triangle_vertices"], lw=2)
     if fd.drawn["zoom"] is not None:
-        _zoom_inset(ax, x, fd.drawn["zoom"], d["triangle_vertices"])
+        _zoom_inset(ax, x, lam, fd.drawn["zoom"], d["triangle_vertices"])
     ax.set_xlim(x[0], x[-1])
     ax.set_ylim(lam[0], lam[-1])
     handles = [plt.Rectangle((0, 0), 1, 1, color=c) for c in BEHAVIOUR_COLOURS]
