@@ -11,18 +11,13 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
-from matplotlib.colors import BoundaryNorm, ListedColormap, LogNorm
-from matplotlib.tri import Triangulation
+from matplotlib.colors import BoundaryNorm, ListedColormap
 
 from scenarios.figures.chains import U_PEAK
 from scenarios.figures.compute import (
     BEHAVIOURS,
     COMPLIANCE_GAMMAS,
     COMPLIANCE_TAUS,
-    GAMMA_SOFT,
-    GAMMA_STIFF,
-    LEVEL_FACTORS,
-    MAP_SOURCES,
     PDXP_SOURCES,
     FigureData,
     pdxp_caption_indices,
@@ -330,83 +325,6 @@ def fig_5_3(fd: FigureData) -> plt.Figure:
                  f"a pole q lie on a line\n(q = -1..1 by 0.1; $\\tau$ = {1e3 * d['tau']:g} ms)",
                  fontsize=10)
     return fig
-
-
-# --------------------------------------------------------------------------- level maps
-
-
-def _level_panel(ax, p: dict, label: str, unit_scale: float = 1.0, unit: str = "") -> None:
-    """Level curves of r (or of the bound) over the triangle, the optimum starred (ch. 5)."""
-    opt = p["optimal"]
-    value = opt["value"]
-    tri = Triangulation(p["points"][:, 0], p["points"][:, 1], p["triangles"])
-    zs = p["values"] * unit_scale
-    # log colours clipped at 100x the minimum: near the unstable edges r grows without bound
-    fill = np.geomspace(value * unit_scale, 100.0 * value * unit_scale, 41)
-    cf = ax.tricontourf(tri, zs, levels=fill, cmap="viridis_r", norm=LogNorm(), alpha=0.6,
-                        extend="max")
-    cs = ax.tricontour(tri, zs, levels=[v * unit_scale for v in p["levels"]], colors="k",
-                       linewidths=0.9)
-    ax.clabel(cs, fmt=lambda v: f"{v:.3g}", fontsize=7)
-    _triangle(ax, p["triangle_vertices"], lw=1.5)
-    ax.plot(opt["inv_k"], opt["lam"], marker="*", color="tab:red", ms=15, mec="k", ls="none",
-            label=f"optimal: $k$ = {opt['k']:.3g}, $\\lambda$ = {opt['lam']:.3g}\n"
-                  f"{label} = {value * unit_scale:.4g}{unit}")
-    ax.plot([], [], "k-", lw=0.9, label="levels: min x " + ", ".join(f"{f:g}" for f in
-                                                                      LEVEL_FACTORS))
-    ax.legend(fontsize=8, loc="upper left")
-    _gain_axes(ax, p["model"])
-    ticks = (1, 2, 5, 10, 20, 50, 100)
-    cb = plt.colorbar(cf, ax=ax, ticks=[value * unit_scale * f for f in ticks])
-    cb.ax.set_yticklabels([f"{value * unit_scale * f:.3g}" for f in ticks])
-    cb.set_label(f"{label}{' [' + unit.strip() + ']' if unit else ''} (log scale, clipped)")
-
-
-BOUND_LABEL = (r"$\tilde p_{c,peak}$", MM, " mm")  # label, scale and unit of the bound maps
-
-
-def fig_5_4(fd: FigureData) -> plt.Figure:
-    """Fig. 5.4: level curves of the ratio r, P->CCdot."""
-    fig, ax = plt.subplots(figsize=(7.5, 5.8), layout="constrained")
-    _level_panel(ax, fd.data, "r")
-    ax.set_title(f"Figure 5.4: level curves of the ratio $r = 1 + \\sum_i |K A_K^i B|$, "
-                 f"{MODEL_LABEL['pcc']} ($\\tau$ = {1e3 * fd.data['tau']:g} ms)", fontsize=10)
-    return fig
-
-
-def fig_5_5(fd: FigureData) -> plt.Figure:
-    """Fig. 5.5: level curves of the cCoP tracking error bound, P->CCdot."""
-    fig, ax = plt.subplots(figsize=(7.5, 5.8), layout="constrained")
-    _level_panel(ax, fd.data, *BOUND_LABEL)
-    ax.set_title(f"Figure 5.5: level curves of the cCoP tracking error bound, "
-                 f"{MODEL_LABEL['pcc']} ($\\tau$ = {1e3 * fd.data['tau']:g} ms)\n"
-                 f"sources: {_sources_text(MAP_SOURCES)}", fontsize=10)
-    return fig
-
-
-def _soft_stiff(fd: FigureData, title: str) -> plt.Figure:
-    """Figs. 5.11-5.12: a soft-ground and a stiff-ground level panel side by side."""
-    d = fd.data
-    fig, axes = plt.subplots(1, 2, figsize=(13, 5.5), layout="constrained")
-    for ax, (name, gamma) in zip(axes, (("soft", GAMMA_SOFT), ("stiff", GAMMA_STIFF)),
-                                 strict=True):
-        if d["sources"] is None:
-            _level_panel(ax, d["panels"][name], "r")
-        else:
-            _level_panel(ax, d["panels"][name], *BOUND_LABEL)
-        ax.set_title(f"{name} ground, $\\gamma$ = {gamma:g} 1/s", fontsize=10)
-    src = f"\nsources: {_sources_text(d['sources'])}" if d["sources"] else ""
-    fig.suptitle(f"Figure {d['figure']}: {title}, {MODEL_LABEL['pdxp']} ($\\tau$ = "
-                 f"{1e3 * d['tau']:g} ms){src}", fontsize=11)
-    return fig
-
-
-def fig_5_11(fd: FigureData) -> plt.Figure:
-    return _soft_stiff(fd, "level curves of the ratio r with soft and stiff ground")
-
-
-def fig_5_12(fd: FigureData) -> plt.Figure:
-    return _soft_stiff(fd, "level curves of the cCoP tracking error bound, soft and stiff ground")
 
 
 # --------------------------------------------------------------------------- sweeps

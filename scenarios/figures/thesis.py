@@ -45,7 +45,7 @@ from scenarios.runlog.mcap import jsonable
 @dataclass(frozen=True)
 class Figure:
     """One thesis figure: the stem of its two files, the function computing its numbers and the
-    name of the one drawing them in ``scenarios.figures.draw``.
+    name of the one drawing them in ``scenarios.figures.draw`` (or ``draw_levels``).
 
     The drawing is named, not referenced, so that registering the command (every ``boundwalk``
     start-up) does not import matplotlib.
@@ -54,6 +54,14 @@ class Figure:
     stem: str
     compute: Callable[[Context], FigureData]
     draw: str
+
+    def drawing(self) -> Callable:
+        """The drawing function: ``draw`` is a name in ``scenarios.figures.draw``, or
+        ``module.name`` for another module of ``scenarios.figures`` (``draw_levels``)."""
+        import importlib
+
+        module, _, name = self.draw.rpartition(".")
+        return getattr(importlib.import_module(f"scenarios.figures.{module or 'draw'}"), name)
 
 
 FIGURES: dict[str, Figure] = {
@@ -64,11 +72,11 @@ FIGURES: dict[str, Figure] = {
     "5.1": Figure("fig5.1_behaviours_pcc", compute.fig_5_1, "behaviour_map"),
     "5.2": Figure("fig5.2_behaviours_pdxp", compute.fig_5_2, "behaviour_map"),
     "5.3": Figure("fig5.3_pole_lines_pcc", compute.fig_5_3, "fig_5_3"),
-    "5.4": Figure("fig5.4_ratio_levels_pcc", compute.fig_5_4, "fig_5_4"),
-    "5.5": Figure("fig5.5_bound_levels_pcc", compute.fig_5_5, "fig_5_5"),
+    "5.4": Figure("fig5.4_ratio_levels_pcc", compute.fig_5_4, "draw_levels.fig_5_4"),
+    "5.5": Figure("fig5.5_bound_levels_pcc", compute.fig_5_5, "draw_levels.fig_5_5"),
     "5.6": Figure("fig5.6_bound_vs_period", compute.fig_5_6, "fig_5_6"),
-    "5.11": Figure("fig5.11_ratio_levels_soft_stiff", compute.fig_5_11, "fig_5_11"),
-    "5.12": Figure("fig5.12_bound_levels_soft_stiff", compute.fig_5_12, "fig_5_12"),
+    "5.11": Figure("fig5.11_ratio_levels_soft_stiff", compute.fig_5_11, "draw_levels.fig_5_11"),
+    "5.12": Figure("fig5.12_bound_levels_soft_stiff", compute.fig_5_12, "draw_levels.fig_5_12"),
     "5.13": Figure("fig5.13_bound_vs_compliance_period", compute.fig_5_13, "fig_5_13"),
 }
 
@@ -80,7 +88,7 @@ def write_figure(name: str, ctx: Context, out: Path) -> list[Path]:
     entry = FIGURES[name]
     fd = entry.compute(ctx)
     png, js = out / f"{entry.stem}.png", out / f"{entry.stem}.json"
-    draw.save_png(getattr(draw, entry.draw)(fd), png)
+    draw.save_png(entry.drawing()(fd), png)
     js.write_text(json.dumps(jsonable(fd.data, finite=True), indent=1, allow_nan=False))
     failures = fd.data.get("failures")
     if failures:  # a failed search is a gap in a curve, not an error: say so, keep the rest

@@ -3,11 +3,13 @@ figures rather than their data: legends inside the figure and off the other pane
 of Fig. 5.1 off the gain triangle, the level labels of Figs. 5.5 and 5.12 away from the optimum
 and from each other, one number format per colour bar, Fig. 5.6's flat optimum stated."""
 
+import re
+
 import numpy as np
 import pytest
 from matplotlib.path import Path
 
-from scenarios.figures import compute, draw
+from scenarios.figures import compute
 from scenarios.figures.thesis import FIGURES
 
 CTX = compute.Context(omega=compute.DEFAULT_OMEGA, grid=30)
@@ -15,7 +17,7 @@ CTX = compute.Context(omega=compute.DEFAULT_OMEGA, grid=30)
 
 def drawn(name: str):
     entry = FIGURES[name]
-    fig = getattr(draw, entry.draw)(entry.compute(CTX))
+    fig = entry.drawing()(entry.compute(CTX))
     fig.canvas.draw()
     return fig
 
@@ -51,3 +53,37 @@ def test_zoom_inset_off_the_gain_triangle(name):
     tri = Path(np.vstack((verts, verts[:1])), closed=True)
     box = axi.get_tightbbox(r).transformed(ax.transData.inverted())  # with labels and title
     assert not tri.intersects_bbox(box, filled=True)
+
+
+def _decimals(text: str) -> int | None:
+    """Decimals of a fixed-point number, None if it is not one (an exponent, a 'g' format)."""
+    m = re.fullmatch(r"-?\d+(?:\.(\d+))?", text.replace("\u2212", "-"))
+    return None if m is None else len(m.group(1) or "")
+
+
+@pytest.mark.parametrize("name", ["5.4", "5.5", "5.11", "5.12"])
+def test_level_maps_one_number_format_and_labels_off_the_optimum(name):
+    fig = drawn(name)
+    r = fig.canvas.get_renderer()
+    bars = [ax for ax in fig.axes if ax.get_label() == "<colorbar>"]
+    maps = [ax for ax in fig.axes if ax.get_label() != "<colorbar>"]
+    assert len(bars) == len(maps) == (2 if name in ("5.11", "5.12") else 1)
+    for bar, ax in zip(bars, maps, strict=True):
+        ticks = [t.get_text() for t in bar.get_yticklabels() if t.get_text()]
+        assert len(ticks) == 7
+        decimals = {_decimals(t) for t in ticks}
+        assert len(decimals) == 1 and None not in decimals, ticks
+        labels = [t for t in ax.texts if t.get_text()]
+        assert len(labels) >= 3  # most levels labelled (the legend lists all of them)
+        assert {_decimals(t.get_text()) for t in labels} == decimals  # the colour bar's format
+        (star,) = [ln for ln in ax.lines if ln.get_marker() == "*"]
+        centre = ax.transData.transform(np.column_stack(star.get_data()))[0]
+        radius = 0.5 * star.get_markersize() * fig.dpi / 72.0
+        boxes = [t.get_window_extent(r) for t in labels]
+        for box in boxes:
+            gap_x = max(box.x0 - centre[0], centre[0] - box.x1, 0.0)
+            gap_y = max(box.y0 - centre[1], centre[1] - box.y1, 0.0)
+            assert np.hypot(gap_x, gap_y) > radius + 5.0  # clear of the star
+            assert _overlap(box, ax.get_legend().get_window_extent(r)) == 0.0
+        for i, a in enumerate(boxes):
+            assert all(_overlap(a, b) == 0.0 for b in boxes[i + 1:])
