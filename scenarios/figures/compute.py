@@ -14,7 +14,7 @@ import numpy as np
 from controller.errors import BoundwalkError
 from controller.models import CoMModel, Gains, closed_loop
 from controller.mrpi import ratio
-from controller.optimal import optimal_gains
+from controller.optimal import optimal_gains, pc_bound
 from controller.regions import pcc_caption_vertices, pdxp_caption_ranges, stable_region
 from controller.uncertainty import SourceBounds, u_peak
 from scenarios.figures.chains import mrpi_panel
@@ -32,6 +32,7 @@ PERIOD_SOURCES = {
     "estimation": {"est_peak": {"c": 0.01}},
     "actuation": {"a_peak": 0.01},
 }
+LAM_REL = 1e-6  # Fig. 5.6: relative tolerance on the bound of the canonical lam
 BEHAVIOURS = ("real positive", "real opposite signs", "real negative", "complex")
 LEVEL_FACTORS = (1.02, 1.05, 1.1, 1.25, 1.5, 2.0, 3.0, 5.0, 10.0)
 COMPLIANCE_GAMMAS = (5.0, 10.0, 30.0, 100.0, 300.0)
@@ -399,16 +400,48 @@ def period_grid() -> np.ndarray:
     return np.concatenate(([0.001, 0.005], np.arange(1, 31) * 0.01))
 
 
+def canonical_lam(model: CoMModel, tau: float, src: SourceBounds, best, rel: float) -> float:
+    """The smallest lam, at the optimal k, whose cCoP bound is within ``rel`` (relative) of the
+    optimal bound: the optimum of the estimation-dominated case is flat in lam (a whole interval
+    of lam gives the same bound to rounding), where the optimiser's lam is any point of it.
+    Bisection between (just above) the stable set's smallest lam and the optimiser's (the bound
+    decreases towards the flat interval from below)."""
+    limit = best.pc_bound * (1.0 + rel)
+    hi = best.gains.lam
+    edge = float(stable_region(model, tau).vertices[:, 1].min())
+    lo = edge + 0.01 * (hi - edge)  # off the marginally stable edge, where the sums diverge
+
+    def within(lam: float) -> bool:
+        try:
+            return pc_bound(model, Gains(k=best.gains.k, lam=lam), tau, src) <= limit
+        except ArithmeticError:
+            return False
+
+    if within(lo):
+        return lo
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if within(mid) else (mid, hi)
+    return hi
+
+
 def fig_5_6(ctx: Context) -> FigureData:
-    """P->CCdot: the optimal cCoP bound and gains against the sampling period."""
+    """P->CCdot: the optimal cCoP bound and gains against the sampling period; lam also as the
+    canonical one (:func:`canonical_lam`), which the figure draws."""
     model = ctx.pcc()
     taus = period_grid()
     curves = {}
     for name, spec in PERIOD_SOURCES.items():
-        best = [optimal_gains(model, float(t), sources(spec), grid=20) for t in taus]
+        src = sources(spec)
+        best = [optimal_gains(model, float(t), src, grid=20) for t in taus]
         curves[name] = {"sources": spec, "bound": np.array([b.pc_bound for b in best]),
-                        "k": [b.gains.k for b in best], "lam": [b.gains.lam for b in best]}
+                        "k": [b.gains.k for b in best], "lam": [b.gains.lam for b in best],
+                        "lam_canonical": [canonical_lam(model, float(t), src, b, LAM_REL)
+                                          for t, b in zip(taus, best, strict=True)]}
     return FigureData({"figure": "5.6", "model": "pcc", "omega": ctx.omega, "tau": taus,
+                       "lam_canonical": "smallest lam at the optimal k with a bound within "
+                                        "lam_rel (relative) of the optimal bound",
+                       "lam_rel": LAM_REL,
                        "curves": curves})
 
 

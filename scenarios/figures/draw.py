@@ -339,8 +339,12 @@ def fig_5_6(fd: FigureData) -> plt.Figure:
         ax.plot(1e3 * taus, 1e3 * c["bound"], "o-", color=col, ms=3,
                 label=f"{name}-dominated: {_sources_text(c['sources'])}")
         axk.semilogy(1e3 * taus, c["k"], "o-", color=col, ms=3, label=f"$k$, {name}")
-        axk.semilogy(1e3 * taus, c["lam"], "s--", color=col, ms=3,
-                     label=f"$\\lambda$ [s], {name}")
+        axk.semilogy(1e3 * taus, c["lam_canonical"], "s--", color=col, ms=3,
+                     label=f"$\\lambda$ [s], {name} (canonical)")
+        flat = np.abs(np.asarray(c["lam"]) - np.asarray(c["lam_canonical"])) > 1e-3
+        if flat.any():  # the optimiser's lam where it is not the canonical one: a flat optimum
+            axk.semilogy(1e3 * taus[flat], np.asarray(c["lam"])[flat], "x", color=col, ms=4,
+                         alpha=0.5, label=f"$\\lambda$ [s], {name}: optimiser's (same bound)")
     ax.axvline(200, color="0.5", ls=":", lw=1)  # the estimation-dominated bound is flat up to it
     ax.set_xlabel(r"sampling period $\tau$ [ms]")
     ax.set_ylabel(r"optimal cCoP bound $\tilde p_{c,peak}$ [mm]")
@@ -352,7 +356,9 @@ def fig_5_6(fd: FigureData) -> plt.Figure:
     axk.set_ylabel("optimal gains")
     axk.grid(alpha=0.3, which="both")
     axk.legend(fontsize=8)
-    axk.set_title("optimal gains", fontsize=10)
+    axk.set_title(f"optimal gains; canonical $\\lambda$: the smallest within a relative "
+                  f"{d['lam_rel']:g} of the optimal bound\n(estimation-dominated: the optimum is "
+                  "flat in $\\lambda$, an interval of $\\lambda$ gives one bound)", fontsize=9)
     fig.suptitle(f"Figure 5.6: cCoP tracking error bound vs sampling period with optimal gains, "
                  f"{MODEL_LABEL['pcc']} ($\\omega$ = {d['omega']:.4g} 1/s)")
     return fig

@@ -43,6 +43,8 @@ RUNS = {
     "walk-5s": ("walk.toml", 5.0),
     "walk-all-disturbances-5s": ("walk_all_disturbances.toml", 5.0),
 }
+# The figure data were re-recorded when Fig. 5.6 gained its canonical lam ("lam_canonical" per
+# curve and "lam_rel", issue 18): nothing else in any figure's data changed.
 FIGURE_GRID = "30"  # map points per axis: small enough for CI, large enough to cover every branch
 
 

@@ -87,3 +87,16 @@ def test_level_maps_one_number_format_and_labels_off_the_optimum(name):
             assert _overlap(box, ax.get_legend().get_window_extent(r)) == 0.0
         for i, a in enumerate(boxes):
             assert all(_overlap(a, b) == 0.0 for b in boxes[i + 1:])
+
+
+def test_period_figure_draws_the_canonical_lam_and_says_the_optimum_is_flat():
+    fig = drawn("5.6")
+    gains = fig.axes[1]
+    assert "canonical" in gains.get_title() and "flat" in gains.get_title()
+    d = FIGURES["5.6"].compute(CTX).data["curves"]["estimation"]
+    name = r"$\lambda$ [s], estimation (canonical)"
+    (line,) = [ln for ln in gains.lines if ln.get_label() == name]
+    np.testing.assert_array_equal(line.get_ydata(), d["lam_canonical"])
+    r = fig.canvas.get_renderer()
+    box = gains.title.get_window_extent(r)
+    assert fig.bbox.x0 <= box.x0 and box.x1 <= fig.bbox.x1  # the title is not cut

@@ -405,6 +405,23 @@ def test_bound_versus_period_flat_for_estimation_up_to_200ms(figs):
     assert act[0] == pytest.approx(2 * compute.PERIOD_SOURCES["actuation"]["a_peak"], rel=1e-2)
 
 
+def test_canonical_lam_is_the_smallest_within_the_tolerance(figs):
+    """Fig. 5.6 draws the smallest lam whose bound is within lam_rel of the optimum (the
+    estimation-dominated optimum is flat in lam): checked by the independent sums."""
+    d = figs[2]["5.6"]
+    rel = d["lam_rel"]
+    for name in ("estimation", "actuation"):
+        c = d["curves"][name]
+        spec = compute.PERIOD_SOURCES[name]
+        for i in (2, 9, 20):
+            tau, k, lam = float(d["tau"][i]), c["k"][i], c["lam_canonical"][i]
+            best = float(c["bound"][i])
+            assert lam <= c["lam"][i] + 1e-12
+            lo, hi = bound_at("pcc", OMEGA, tau, None, spec, [1.0 / k] * 2, [lam, lam - 1e-4])
+            assert hi[0] <= best * (1 + rel) * (1 + REL)  # within the tolerance
+            assert lo[1] > best * (1 + rel)  # and the smallest: just below it is not
+
+
 def test_compliance_figure_data(figs):
     d = figs[2]["5.13"]
     assert set(d["bound_vs_tau"]) == {str(g) for g in compute.COMPLIANCE_GAMMAS}
