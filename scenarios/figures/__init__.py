@@ -1,7 +1,7 @@
 """The thesis's figures and the per-run reports, each a PNG with its numbers in a data file.
 
 - ``boundwalk figures``: thesis Figs. 3.2-5.13 (``thesis`` the registry and command, ``compute``
-  and ``chains`` the numbers, ``draw`` the matplotlib drawing);
+  and ``chains`` the numbers, ``draw`` and ``draw_levels`` the matplotlib drawing);
 - ``boundwalk report``: the plots of one recorded run, thesis Fig. 5.10 among them (``report``
   the writer and command, ``report_data`` the numbers, ``report_draw`` the drawing).
 

@@ -22,7 +22,7 @@ from scenarios.figures.draw import MM, MODEL_LABEL, FigureData, _gain_axes, _sou
 BOUND_LABEL = (r"$\tilde p_{c,peak}$", MM, " mm")  # label, scale and unit of the bound maps
 COLOURBAR_FACTORS = (1, 2, 5, 10, 20, 50, 100)  # colour bar ticks, multiples of the minimum
 LABEL_PT = 7  # font size of the level labels [pt]
-STAR_CLEARANCE = 18.0  # [px] between a label's box and the optimum's star
+STAR_CLEARANCE = 26.0  # [px] between a label's box and the optimum's star
 
 
 def number_format(smallest: float) -> str:
@@ -66,7 +66,7 @@ def _label_box(xy: np.ndarray, text: str, px_per_pt: float) -> np.ndarray:
     rotated text's box: the larger of its width and height both ways, plus a margin)."""
     w = 0.62 * LABEL_PT * len(text) * px_per_pt
     h = 1.2 * LABEL_PT * px_per_pt
-    half = 0.5 * max(w, h) + 2.0
+    half = 0.5 * max(w, h) + 3.0
     return np.array([half, 0.5 * min(w, h) + 0.5 * half])
 
 

@@ -21,8 +21,8 @@ test) can check what was drawn without reading pixels:
 
 This module is the registry and the command; the numbers are computed in
 ``scenarios.figures.compute`` (and ``.chains`` for Figs. 4.1-4.2), drawn in
-``scenarios.figures.draw``. Pure numpy + matplotlib (Agg); MuJoCo is never imported (``--robot``
-loads the robot description only to read its omega).
+``scenarios.figures.draw`` (the level maps in ``.draw_levels``). Pure numpy + matplotlib (Agg);
+MuJoCo is never imported (``--robot`` loads the robot description only to read its omega).
 """
 
 from __future__ import annotations
