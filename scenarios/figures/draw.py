@@ -11,18 +11,13 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
-from matplotlib.colors import BoundaryNorm, ListedColormap, LogNorm
-from matplotlib.tri import Triangulation
+from matplotlib.colors import BoundaryNorm, ListedColormap
 
 from scenarios.figures.chains import U_PEAK
 from scenarios.figures.compute import (
     BEHAVIOURS,
     COMPLIANCE_GAMMAS,
     COMPLIANCE_TAUS,
-    GAMMA_SOFT,
-    GAMMA_STIFF,
-    LEVEL_FACTORS,
-    MAP_SOURCES,
     PDXP_SOURCES,
     FigureData,
     pdxp_caption_indices,
@@ -160,22 +155,27 @@ def _mrpi_panel(ax, p: dict) -> None:
     ax.plot(closed[:, 0], closed[:, 1], color="0.3", lw=1.0, label="min. RPI set Z (analytic)")
     rak = p["rakovic"]
     rv = np.vstack((rak["vertices"], rak["vertices"][:1])) * scale
-    ax.plot(rv[:, 0], rv[:, 1], "k:", lw=1.6,
-            label=f"Rakovic 2005 outer approx. ($\\epsilon$ = {1e3 * rak['eps']:.2g} mm, "
-                  f"s = {rak['s']})")
+    ax.plot(rv[:, 0], rv[:, 1], "k:", lw=1.6, label="Rakovic 2005 outer approx.")
     chains = p["chains"]
     for j, c in enumerate(chains):
         _draw_chain(ax, c, chains[j - 1] if j else None, scale)
     ax.plot([], [], color="0.35", ls="--", lw=1.0,
-            label=r"one iteration: $z_{n-1} \to A_K z_{n-1}$ (dashed) $\to z_n$"
-                  r" (+$B\hat u$, thick)")
+            label="one iteration: $z_{n-1} \\to A_K z_{n-1}$ (dashed)\n"
+                  r"$\to z_n$ (+$B\hat u$, thick)")
     ax.set_xlabel(r"$\tilde c$ [mm]")
     ax.set_ylabel(r"$\dot{\tilde c}$ [mm/s]")
     ax.grid(alpha=0.3)
     qtxt = ", ".join(f"{re:.2f}" if abs(im) < 1e-12 else f"{re:.2f}{im:+.2f}j"
                      for re, im in p["poles"])
-    ax.set_title(f"poles {qtxt}\n$k$ = {p['k']:.3g}, $\\lambda$ = {p['lam']:.3g} s", fontsize=10)
-    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.11), ncol=2)
+    ax.set_title(f"poles {qtxt}\n$k$ = {p['k']:.3g}, $\\lambda$ = {p['lam']:.3g} s; Rakovic: "
+                 f"$\\epsilon$ = {1e3 * rak['eps']:.2g} mm, s = {rak['s']}", fontsize=10)
+
+
+def _mrpi_legend(fig: plt.Figure, ax, ncol: int) -> None:
+    """One legend for the figure, below its panels (constrained layout makes room for it): the
+    entries are the same in every panel, the per-panel numbers are in the panel titles."""
+    fig.legend(*ax.get_legend_handles_labels(), fontsize=8, loc="outside lower center",
+               ncol=ncol)
 
 
 def fig_4_1(fd: FigureData) -> plt.Figure:
@@ -186,6 +186,7 @@ def fig_4_1(fd: FigureData) -> plt.Figure:
         _mrpi_panel(ax, p)
     axes[0].set_title("both poles positive\n" + axes[0].get_title(), fontsize=10)
     axes[1].set_title("poles of opposite signs\n" + axes[1].get_title(), fontsize=10)
+    _mrpi_legend(fig, axes[0], ncol=4)
     fig.suptitle(f"Figure 4.1: minimum RPI sets of {MODEL_LABEL['pcc']}, real poles "
                  f"($\\tau$ = {1e3 * d['tau']:g} ms, $\\hat u_{{peak}}$ = {1e3 * U_PEAK:g} mm)")
     return fig
@@ -195,6 +196,7 @@ def fig_4_2(fd: FigureData) -> plt.Figure:
     """Fig. 4.2: mRPI set and worst-case sums, complex poles (4.59-4.67)."""
     fig, ax = plt.subplots(figsize=(7.5, 6.2), layout="constrained")
     _mrpi_panel(ax, fd.data["panels"]["complex"])
+    _mrpi_legend(fig, ax, ncol=2)
     ax.set_title(f"Figure 4.2: minimum RPI set of {MODEL_LABEL['pcc']}, complex poles\n"
                  + ax.get_title(), fontsize=10)
     return fig
@@ -219,10 +221,44 @@ def _behaviours(ax, x: np.ndarray, lam: np.ndarray, p: dict) -> None:
     ax.contour(xx, ll, real, levels=[0.0], colors="tab:red", linewidths=1.2, linestyles="-.")
 
 
-def _zoom_inset(ax, x: np.ndarray, zoom: dict, verts: np.ndarray) -> None:
+# inset corners tried in turn (axes fractions of the lower-left corner; size INSET_SIZE), and the
+# room its tick labels (left, below) and title (above) take, in axes fractions
+INSET_CORNERS = ((0.08, 0.56), (0.62, 0.56), (0.62, 0.08), (0.08, 0.08))
+INSET_SIZE = (0.34, 0.36)
+INSET_PAD = (0.07, 0.06, 0.05)
+
+
+def inset_corner(x: np.ndarray, lam: np.ndarray, verts: np.ndarray,
+                 avoid: tuple[float, float, float, float]) -> tuple[float, float]:
+    """The first corner where the inset (with its labels) covers neither the gain triangle nor
+    the zoomed box ``avoid`` (x0, x1, lam0, lam1); else the one covering the least triangle."""
+    from matplotlib.path import Path
+    from matplotlib.transforms import Bbox
+
+    tri = Path(np.vstack((verts, verts[:1])), closed=True)
+    to_x = lambda f: x[0] + f * (x[-1] - x[0])  # noqa: E731
+    to_l = lambda f: lam[0] + f * (lam[-1] - lam[0])  # noqa: E731
+    w, h = INSET_SIZE
+    left, below, above = INSET_PAD
+    gx, gl = np.meshgrid(np.linspace(x[0], x[-1], 60), np.linspace(lam[0], lam[-1], 60))
+    inside = tri.contains_points(np.column_stack((gx.ravel(), gl.ravel())))
+    best, covered = INSET_CORNERS[0], np.inf
+    for fx, fl in INSET_CORNERS:
+        box = Bbox([[to_x(fx - left), to_l(fl - below)], [to_x(fx + w), to_l(fl + h + above)]])
+        zoomed = Bbox([[avoid[0], avoid[2]], [avoid[1], avoid[3]]])
+        if not tri.intersects_bbox(box, filled=True) and not box.overlaps(zoomed):
+            return fx, fl
+        hit = ((gx.ravel() >= box.x0) & (gx.ravel() <= box.x1) & (gl.ravel() >= box.y0)
+               & (gl.ravel() <= box.y1) & inside).sum()
+        if hit < covered:
+            best, covered = (fx, fl), hit
+    return best
+
+
+def _zoom_inset(ax, x: np.ndarray, lam: np.ndarray, zoom: dict, verts: np.ndarray) -> None:
     zx, zl = zoom["inv_k"], zoom["lam"]
-    corner = [0.05, 0.55] if zoom["mid"][0] > x.mean() else [0.6, 0.05]
-    axi = ax.inset_axes([*corner, 0.38, 0.4])
+    corner = inset_corner(x, lam, verts, (zx[0], zx[-1], zl[0], zl[-1]))
+    axi = ax.inset_axes([*corner, *INSET_SIZE])
     _behaviours(axi, zx, zl, zoom["field"])
     _triangle(axi, verts, lw=1.5)
     axi.set_xlim(zx[0], zx[-1])
@@ -240,7 +276,7 @@ def behaviour_map(fd: FigureData) -> plt.Figure:
     _behaviours(ax, x, lam, fd.drawn["field"])
     _triangle(ax, d["triangle_vertices"], lw=2)
     if fd.drawn["zoom"] is not None:
-        _zoom_inset(ax, x, fd.drawn["zoom"], d["triangle_vertices"])
+        _zoom_inset(ax, x, lam, fd.drawn["zoom"], d["triangle_vertices"])
     ax.set_xlim(x[0], x[-1])
     ax.set_ylim(lam[0], lam[-1])
     handles = [plt.Rectangle((0, 0), 1, 1, color=c) for c in BEHAVIOUR_COLOURS]
@@ -291,83 +327,6 @@ def fig_5_3(fd: FigureData) -> plt.Figure:
     return fig
 
 
-# --------------------------------------------------------------------------- level maps
-
-
-def _level_panel(ax, p: dict, label: str, unit_scale: float = 1.0, unit: str = "") -> None:
-    """Level curves of r (or of the bound) over the triangle, the optimum starred (ch. 5)."""
-    opt = p["optimal"]
-    value = opt["value"]
-    tri = Triangulation(p["points"][:, 0], p["points"][:, 1], p["triangles"])
-    zs = p["values"] * unit_scale
-    # log colours clipped at 100x the minimum: near the unstable edges r grows without bound
-    fill = np.geomspace(value * unit_scale, 100.0 * value * unit_scale, 41)
-    cf = ax.tricontourf(tri, zs, levels=fill, cmap="viridis_r", norm=LogNorm(), alpha=0.6,
-                        extend="max")
-    cs = ax.tricontour(tri, zs, levels=[v * unit_scale for v in p["levels"]], colors="k",
-                       linewidths=0.9)
-    ax.clabel(cs, fmt=lambda v: f"{v:.3g}", fontsize=7)
-    _triangle(ax, p["triangle_vertices"], lw=1.5)
-    ax.plot(opt["inv_k"], opt["lam"], marker="*", color="tab:red", ms=15, mec="k", ls="none",
-            label=f"optimal: $k$ = {opt['k']:.3g}, $\\lambda$ = {opt['lam']:.3g}\n"
-                  f"{label} = {value * unit_scale:.4g}{unit}")
-    ax.plot([], [], "k-", lw=0.9, label="levels: min x " + ", ".join(f"{f:g}" for f in
-                                                                      LEVEL_FACTORS))
-    ax.legend(fontsize=8, loc="upper left")
-    _gain_axes(ax, p["model"])
-    ticks = (1, 2, 5, 10, 20, 50, 100)
-    cb = plt.colorbar(cf, ax=ax, ticks=[value * unit_scale * f for f in ticks])
-    cb.ax.set_yticklabels([f"{value * unit_scale * f:.3g}" for f in ticks])
-    cb.set_label(f"{label}{' [' + unit.strip() + ']' if unit else ''} (log scale, clipped)")
-
-
-BOUND_LABEL = (r"$\tilde p_{c,peak}$", MM, " mm")  # label, scale and unit of the bound maps
-
-
-def fig_5_4(fd: FigureData) -> plt.Figure:
-    """Fig. 5.4: level curves of the ratio r, P->CCdot."""
-    fig, ax = plt.subplots(figsize=(7.5, 5.8), layout="constrained")
-    _level_panel(ax, fd.data, "r")
-    ax.set_title(f"Figure 5.4: level curves of the ratio $r = 1 + \\sum_i |K A_K^i B|$, "
-                 f"{MODEL_LABEL['pcc']} ($\\tau$ = {1e3 * fd.data['tau']:g} ms)", fontsize=10)
-    return fig
-
-
-def fig_5_5(fd: FigureData) -> plt.Figure:
-    """Fig. 5.5: level curves of the cCoP tracking error bound, P->CCdot."""
-    fig, ax = plt.subplots(figsize=(7.5, 5.8), layout="constrained")
-    _level_panel(ax, fd.data, *BOUND_LABEL)
-    ax.set_title(f"Figure 5.5: level curves of the cCoP tracking error bound, "
-                 f"{MODEL_LABEL['pcc']} ($\\tau$ = {1e3 * fd.data['tau']:g} ms)\n"
-                 f"sources: {_sources_text(MAP_SOURCES)}", fontsize=10)
-    return fig
-
-
-def _soft_stiff(fd: FigureData, title: str) -> plt.Figure:
-    """Figs. 5.11-5.12: a soft-ground and a stiff-ground level panel side by side."""
-    d = fd.data
-    fig, axes = plt.subplots(1, 2, figsize=(13, 5.5), layout="constrained")
-    for ax, (name, gamma) in zip(axes, (("soft", GAMMA_SOFT), ("stiff", GAMMA_STIFF)),
-                                 strict=True):
-        if d["sources"] is None:
-            _level_panel(ax, d["panels"][name], "r")
-        else:
-            _level_panel(ax, d["panels"][name], *BOUND_LABEL)
-        ax.set_title(f"{name} ground, $\\gamma$ = {gamma:g} 1/s", fontsize=10)
-    src = f"\nsources: {_sources_text(d['sources'])}" if d["sources"] else ""
-    fig.suptitle(f"Figure {d['figure']}: {title}, {MODEL_LABEL['pdxp']} ($\\tau$ = "
-                 f"{1e3 * d['tau']:g} ms){src}", fontsize=11)
-    return fig
-
-
-def fig_5_11(fd: FigureData) -> plt.Figure:
-    return _soft_stiff(fd, "level curves of the ratio r with soft and stiff ground")
-
-
-def fig_5_12(fd: FigureData) -> plt.Figure:
-    return _soft_stiff(fd, "level curves of the cCoP tracking error bound, soft and stiff ground")
-
-
 # --------------------------------------------------------------------------- sweeps
 
 
@@ -380,8 +339,12 @@ def fig_5_6(fd: FigureData) -> plt.Figure:
         ax.plot(1e3 * taus, 1e3 * c["bound"], "o-", color=col, ms=3,
                 label=f"{name}-dominated: {_sources_text(c['sources'])}")
         axk.semilogy(1e3 * taus, c["k"], "o-", color=col, ms=3, label=f"$k$, {name}")
-        axk.semilogy(1e3 * taus, c["lam"], "s--", color=col, ms=3,
-                     label=f"$\\lambda$ [s], {name}")
+        axk.semilogy(1e3 * taus, c["lam_canonical"], "s--", color=col, ms=3,
+                     label=f"$\\lambda$ [s], {name} (canonical)")
+        flat = np.abs(np.asarray(c["lam"]) - np.asarray(c["lam_canonical"])) > 1e-3
+        if flat.any():  # the optimiser's lam where it is not the canonical one: a flat optimum
+            axk.semilogy(1e3 * taus[flat], np.asarray(c["lam"])[flat], "x", color=col, ms=4,
+                         alpha=0.5, label=f"$\\lambda$ [s], {name}: optimiser's (same bound)")
     ax.axvline(200, color="0.5", ls=":", lw=1)  # the estimation-dominated bound is flat up to it
     ax.set_xlabel(r"sampling period $\tau$ [ms]")
     ax.set_ylabel(r"optimal cCoP bound $\tilde p_{c,peak}$ [mm]")
@@ -393,7 +356,9 @@ def fig_5_6(fd: FigureData) -> plt.Figure:
     axk.set_ylabel("optimal gains")
     axk.grid(alpha=0.3, which="both")
     axk.legend(fontsize=8)
-    axk.set_title("optimal gains", fontsize=10)
+    axk.set_title(f"optimal gains; canonical $\\lambda$: the smallest within a relative "
+                  f"{d['lam_rel']:g} of the optimal bound\n(estimation-dominated: the optimum is "
+                  "flat in $\\lambda$, an interval of $\\lambda$ gives one bound)", fontsize=9)
     fig.suptitle(f"Figure 5.6: cCoP tracking error bound vs sampling period with optimal gains, "
                  f"{MODEL_LABEL['pcc']} ($\\omega$ = {d['omega']:.4g} 1/s)")
     return fig
