@@ -18,6 +18,8 @@ summary says that no envelope covers it.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import json
 import math
 import tomllib
 from dataclasses import dataclass, field
@@ -115,13 +117,17 @@ class Envelope:
         """sha256 of what a calibration depends on (the family, the certified limits, the
         calibration plan): a budget table calibrated under another key is stale. Exclusions
         and the validation plan may change without it."""
-        import hashlib
-        import json
-
         limits = {k: [v.low, v.high, v.choices] for k, v in sorted(self.certified.items())}
         text = json.dumps([sorted(self.applies.items()), limits,
                            sorted(self.calibration.items())], default=str)
         return hashlib.sha256(text.encode()).hexdigest()
+
+    def cells(self) -> dict[str, tuple[float, float]]:
+        """Every budget cell: key -> (tau [s], the fastest |walk.speed| of its class [m/s],
+        capped at the certified maximum; 0 when standing)."""
+        speed = self.certified.get("walk.speed")
+        tops = [min(t, speed.high) if speed is not None else t for t in self.speed_classes]
+        return {self.cell(tau, top): (tau, top) for tau in self.taus for top in (tops or [0.0])}
 
     def is_excluded(self, tau: float, speed: float) -> bool:
         return self.cell(tau, speed) in self.excluded
@@ -195,8 +201,7 @@ def _excluded(envelope: Envelope, entries: Any) -> dict[str, str]:
     """``[[excluded]]`` tables (``cells = [...]``, ``reason = "..."``) as cell -> reason."""
     if not isinstance(entries, list):
         raise ScenarioError(f"{envelope.path}: excluded: expected [[excluded]] tables")
-    valid = {envelope.cell(t, s) for t in envelope.taus
-             for s in (envelope.speed_classes or (0.0,))}
+    valid = set(envelope.cells())
     out = {}
     for i, entry in enumerate(entries):
         cells, reason = entry.get("cells"), entry.get("reason")
@@ -247,7 +252,7 @@ def judge(scenario: Scenario) -> Verdict:
     flat = flat_fields(scenario)
     outside = []
     for key, value in flat.items():
-        if key in envelope.applies or key.startswith(FREE_FIELDS) or key in FREE_FIELDS:
+        if key in envelope.applies or key.startswith(FREE_FIELDS):
             continue
         limit = envelope.certified.get(key)
         if limit is not None:

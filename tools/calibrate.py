@@ -38,14 +38,12 @@ from pathlib import Path
 
 import numpy as np
 
-from controller.certificate import check_axis
 from scenarios import schema
 from scenarios.budgets import CALIBRATION_TAU, WBCBudget
-from scenarios.logcheck import certificate_of
+from scenarios.campaign.worker import w_perp_max
 from scenarios.runlog import ticks
-from scenarios.runlog.ticks import axis_arrays, read_feedback
+from scenarios.runlog.ticks import read_feedback
 from scenarios.runner import run
-from scenarios.spec import AXES
 
 # the calibrations run with no WBC budget of their own (so they do not assume what they measure);
 # the instantaneous standing error bounds the within-period variation meanwhile
@@ -77,14 +75,6 @@ CALIBRATIONS = {
 def zoh_error(run_dir: Path) -> np.ndarray:
     """|u - (u_cmd + a^ - n^)| per tick and axis [m] of a logged run, shape (N, 2)."""
     return ticks.zoh_error(read_feedback(run_dir)[0])
-
-
-def w_perp_max(run_dir: Path) -> float:
-    """Largest component of the residual orthogonal to B over the run's ticks and axes."""
-    cert, fb = certificate_of(run_dir)
-    a, b = cert.model.discretise(cert.tau)
-    checks = [check_axis(cert, *axis_arrays(fb, axis, a, b)) for axis in AXES]
-    return max(float(np.abs(c.w_perp).max()) for c in checks)
 
 
 def force_lag_calibrations(lag: float) -> dict[str, dict]:

@@ -104,10 +104,7 @@ def corner_check(envelope: Envelope, key: str, cell: dict) -> dict:
     from scenarios.campaign.plans import corner_scenario
     from scenarios.requirements import assess
 
-    tau = float(key.split(",")[0].split("=")[1])
-    speed = float(key.split("<=")[1]) if "<=" in key else 0.0
-    speed = min(speed, envelope.certified["walk.speed"].high) if "walk.speed" in \
-        envelope.certified else speed
+    tau, speed = envelope.cells()[key]
     from scenarios.spec import ScenarioError
 
     try:

@@ -51,19 +51,13 @@ def _draw(key: str, limit: Limit, rng: np.random.Generator, corner: bool, durati
     return _tidy(float(rng.uniform(limit.low, limit.high)), key)
 
 
-def _runs(envelope: Envelope, count: int, rng: np.random.Generator, duration: float,
-          fixed: dict, corner: bool | None = None, every: int = CORNER_EVERY) -> list[dict]:
-    """``count`` parameter sets over the certified fields, ``fixed`` fields held; one in
-    ``every`` a corner unless ``corner`` says."""
-    runs = []
-    for i in range(count):
-        corner_run = i % every == 0 if corner is None else corner
-        params = {key: fixed[key] if key in fixed else
-                  _draw(key, limit, rng, corner_run, duration)
-                  for key, limit in envelope.certified.items() if key != "duration"}
-        params["seed"] = int(rng.integers(1, 2**31 - 1))
-        runs.append(params)
-    return runs
+def _run(envelope: Envelope, rng: np.random.Generator, duration: float, fixed: dict,
+         corner: bool) -> dict:
+    """One parameter set over the certified fields (``fixed`` ones held) and a seed."""
+    params = {key: fixed[key] if key in fixed else _draw(key, limit, rng, corner, duration)
+              for key, limit in envelope.certified.items() if key != "duration"}
+    params["seed"] = int(rng.integers(1, 2**31 - 1))
+    return params
 
 
 def _campaign(envelope: Envelope, name: str, runs: list[dict], fixed: dict,
@@ -101,8 +95,8 @@ def calibration_campaign(envelope: Envelope, name: str | None = None) -> Campaig
             if top is not None:
                 cell_limit = Limit(low, min(top, speed.high))
                 low = top + 0.01
-            sets = _runs(envelope, int(plan["runs_per_cell"]), rng, duration, {"tau": tau},
-                         every=every)
+            sets = [_run(envelope, rng, duration, {"tau": tau}, i % every == 0)
+                    for i in range(int(plan["runs_per_cell"]))]
             for i, params in enumerate(sets):
                 if top is not None:
                     params["walk.speed"] = _draw("walk.speed", cell_limit, rng,
@@ -131,7 +125,7 @@ def validation_campaign(envelope: Envelope, runs: int | None = None,
     count = int(plan["runs"] if runs is None else runs)
     sets = []
     while len(sets) < count:  # the excluded cells are not part of the envelope
-        params = _runs(envelope, 1, rng, duration, {}, corner=len(sets) % CORNER_EVERY == 0)[0]
+        params = _run(envelope, rng, duration, {}, len(sets) % CORNER_EVERY == 0)
         if not envelope.is_excluded(params["tau"], params.get("walk.speed", 0.0)):
             sets.append(params)
     return _campaign(envelope, name or f"validate-{envelope.path.stem}", sets,
