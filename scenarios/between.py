@@ -30,9 +30,10 @@ from scenarios import schema
 from scenarios.budgets import budget_for
 from scenarios.logcheck import IncompleteLogError, certificate_of
 from scenarios.runlog.mcap import read_mcap
+from scenarios.runlog.summary import COP_MARGIN_TOL
 from scenarios.spec import AXES, ScenarioError
 
-__all__ = ["BetweenResult", "check_between", "write_between"]
+__all__ = ["BetweenResult", "SupportResult", "check_between", "check_support", "write_between"]
 
 
 @dataclass(frozen=True)
@@ -55,6 +56,44 @@ class BetweenResult:
     def passed(self) -> bool:
         return not self.assumption_violations and not any(
             v["violations"] for v in self.variables.values())
+
+
+@dataclass(frozen=True)
+class SupportResult:
+    """The true CoP of every 1 ms step against the support polygon of the loaded soles: the
+    smallest distance inside it [m] (None: a step with no sole loaded), the distance required
+    (``certificate.cop_margin``) and the steps below it; the largest gap [m] between the true
+    CoP and the realised cCoP (max over the axes)."""
+
+    margin_min: float | None
+    required: float
+    violations: int
+    steps: int
+    gap_max: float
+
+    @property
+    def passed(self) -> bool:
+        return not self.violations
+
+
+def check_support(run_dir: str | Path) -> SupportResult | None:
+    """The true CoP check of a MuJoCo run from its log (``/wbc`` ``cop_margin``, logged per
+    step by the plant, ``wbc.measure.support_margin``); None for a log without it."""
+    run_dir = Path(run_dir)
+    sc = schema.load(run_dir / "scenario.toml")
+    msgs, _ = read_mcap(run_dir / "data.mcap", ["/wbc"])  # a cut log: checked up to the cut
+    rows = msgs.get("/wbc", [])
+    if not rows or "cop_margin" not in rows[0]:
+        return None
+    margin = np.array([-np.inf if m is None else m for r in rows for m in r["cop_margin"]])
+    cop = np.concatenate([np.asarray(r["cop"], float) for r in rows])
+    pc = np.concatenate([np.asarray(r["pc_realised"], float) for r in rows])
+    gap = np.abs(cop - pc).max(axis=1)
+    required = sc.certificate.cop_margin
+    low = float(margin.min())
+    return SupportResult(low if np.isfinite(low) else None, required,
+                         int(np.sum(~(margin >= required - COP_MARGIN_TOL))), int(margin.size),
+                         float(np.nanmax(gap, initial=0.0)))
 
 
 def _steps(run_dir: Path, n_states: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -131,9 +170,15 @@ def _allowance(sc) -> tuple[float, float]:
 
 
 def write_between(run_dir: str | Path) -> BetweenResult:
-    """Check a run between its instants and write ``between.json`` beside its summary."""
+    """Check a run between its instants and write ``between.json`` beside its summary (with the
+    true CoP's check, :func:`check_support`, when the log has it)."""
     result = check_between(run_dir)
-    (Path(run_dir) / "between.json").write_text(json.dumps({
+    support = check_support(run_dir)
+    extra = {} if support is None else {"true_cop": {
+        "passed": support.passed, "margin_min_m": support.margin_min,
+        "required_m": support.required, "violations": support.violations,
+        "gap_max_m": support.gap_max}}
+    (Path(run_dir) / "between.json").write_text(json.dumps({**extra,
         "passed": result.passed, "assumption_violations": result.assumption_violations,
         "deviation_m": result.deviation, "deviation_max_m": result.deviation_max,
         "impulse_m_s": result.impulse, "impulse_max_m_s": result.impulse_max,

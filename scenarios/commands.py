@@ -81,7 +81,22 @@ def _print_between(run_dir: Path) -> bool:
     print(f"between the instants (every 1 ms step, {result.steps} steps): bound violations "
           f"{bound_violations}, assumption violations {result.assumption_violations} ({allowed}); "
           f"utilisation of the bound over a period: {utils}")
-    return bool(bound_violations or result.assumption_violations)
+    return bool(bound_violations or result.assumption_violations) | _print_support(run_dir)
+
+
+def _print_support(run_dir: Path) -> bool:
+    """The true CoP's check of every 1 ms step, one line; True on a violation."""
+    from scenarios.between import check_support
+
+    s = check_support(run_dir)
+    if s is None:
+        return False
+    low = "none (a step with no sole loaded)" if s.margin_min is None \
+        else f"{s.margin_min * 1e3:.1f} mm"
+    print(f"true CoP (every 1 ms step, {s.steps} steps): smallest distance inside the support "
+          f"polygon {low}, required {s.required * 1e3:.1f} mm, steps below {s.violations}; "
+          f"largest gap to the realised cCoP {s.gap_max * 1e3:.1f} mm")
+    return not s.passed
 
 
 def _ticks(summary: dict) -> int:

@@ -32,8 +32,9 @@ __all__ = ["ENVELOPE_DIR", "Envelope", "Limit", "Verdict", "envelope_of", "envel
            "judge", "load_envelope"]
 
 ENVELOPE_DIR = Path(__file__).parent / "envelopes"
-# fields that say who or how, not the conditions the budget depends on
-FREE_FIELDS = ("name", "description", "seed", "record.")
+# fields that say who or how, not the conditions the budget depends on; the true CoP's
+# required margin only makes the verdict stricter, the run is the same
+FREE_FIELDS = ("name", "description", "seed", "record.", "certificate.cop_margin")
 TOP_KEYS = ("name", "description", "applies", "certified", "excluded", "calibration",
             "validation")
 

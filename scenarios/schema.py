@@ -130,6 +130,10 @@ def _schema() -> dict[str, Any]:
                 doc="bound of the integral over a period of the realised cCoP's departure from "
                     "the period's input [m s] (the 1 ms check; an envelope's calibration); "
                     "absent or < 0: the sup bound of wbc_instantaneous serves"),
+            "cop_margin": Field(
+                float, 0.0, 0.0, 0.1,
+                doc="distance the true CoP (MuJoCo's contact forces) must keep inside the "
+                    "support polygon of the loaded soles, every 1 ms step [m]"),
         },
         "walk": {
             "enabled": Field(bool, False, doc="walk (MPC) or stand"),

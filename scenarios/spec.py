@@ -101,12 +101,14 @@ class WorstCaseSpec:
 
 @dataclass(frozen=True)
 class CertificateSpec:
-    """Declared budgets [m]; None: the robot's measured WBC budget and the derived w_perp."""
+    """Declared budgets [m]; None: the robot's measured WBC budget and the derived w_perp.
+    cop_margin [m]: the distance the true CoP keeps inside the loaded soles' polygon."""
 
     wbc_budget: float | None
     w_perp: float | None
     wbc_instantaneous: float | None = None
     wbc_impulse: float | None = None
+    cop_margin: float = 0.0
 
 
 @dataclass(frozen=True)

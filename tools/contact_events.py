@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from controller.errors import BoundwalkError
 from scenarios.runlog.mcap import read_mcap
 from scenarios.runlog.ticks import read_feedback, zoh_error
 
@@ -176,7 +177,12 @@ def make(out_dir: Path, duration: float, stops: int) -> list[Path]:
     for name, fields in runs.items():
         sc = scenarios.override(base, {"name": name, **fields})
         d = out_dir / name
-        scenarios.run(sc, d, quiet=True)
+        # its variants leave the envelope on purpose; a re-run replaces its own output
+        try:
+            scenarios.run(sc, d, quiet=True, uncertified=True, force=True)
+        except BoundwalkError as exc:  # a variant the certificate cannot take: say so, go on
+            print(f"{name}: refused: {exc}", file=sys.stderr)
+            continue
         dirs.append(d)
     return dirs
 

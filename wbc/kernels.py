@@ -236,3 +236,50 @@ def sole_normal_forces(geoms, efc_address, efc_force, n, sole_geoms, out) -> Non
         for s in range(sole_geoms.shape[0]):
             if geoms[i, 0] == sole_geoms[s] or geoms[i, 1] == sole_geoms[s]:
                 out[s] += fn
+
+
+@_jit
+def support_margin(site_xpos, site_xmat, sites, corners_local, fz, f_contact, cop) -> float:
+    """Signed distance m of the point cop (2,) to the edge of the support polygon: the convex
+    hull of the sole rectangles whose normal force fz[s] exceeds f_contact (> 0 inside).
+
+    site_xpos (nsite, 3) and site_xmat (nsite, 9): MuJoCo's (world); sites (ns,) the sole sites;
+    corners_local (4 ns, 3) each sole's rectangle corners in its site frame.
+    For an interior point the distance to the hull's edge is min over unit directions d of
+    h(d) - d.p (h the support function), reached at an edge normal; every hull edge joins two
+    corners, so the normals of all corner pairs contain the edges' and the others only give
+    larger values. A point outside gets a negative value (at most its distance in magnitude);
+    nothing in contact, or a non-finite cop, gives -inf.
+    """
+    if not (np.isfinite(cop[0]) and np.isfinite(cop[1])):
+        return -np.inf
+    ns = sites.shape[0]
+    pts = np.empty((4 * ns, 2))
+    m = 0
+    for s in range(ns):
+        if fz[s] <= f_contact:
+            continue
+        o = sites[s]
+        for k in range(4 * s, 4 * s + 4):
+            for i in range(2):
+                acc = site_xpos[o, i]
+                for j in range(3):
+                    acc += site_xmat[o, 3 * i + j] * corners_local[k, j]
+                pts[m, i] = acc
+            m += 1
+    if m == 0:
+        return -np.inf
+    best = np.inf
+    for a in range(m):
+        for b in range(a + 1, m):
+            ex, ey = pts[b, 0] - pts[a, 0], pts[b, 1] - pts[a, 1]
+            norm = np.sqrt(ex * ex + ey * ey)
+            if norm < 1e-9:
+                continue
+            for sign in (1.0, -1.0):
+                nx, ny = sign * ey / norm, -sign * ex / norm
+                h = -np.inf
+                for k in range(m):
+                    h = max(h, nx * pts[k, 0] + ny * pts[k, 1])
+                best = min(best, h - (nx * cop[0] + ny * cop[1]))
+    return best

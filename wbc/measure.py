@@ -17,6 +17,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from wbc.types import SIDES
+
 
 def root_body(robot) -> int:
     """MuJoCo id of the body carrying the free joint (its subtree is the whole robot).
@@ -204,3 +206,39 @@ def sole_normal_forces(robot) -> dict[str, float]:
         hit = (geoms[:, 0] == g) | (geoms[:, 1] == g)
         out[side] = float(fn[hit].sum())
     return out
+
+
+CONTACT_N = 1.0  # N: a sole carrying more than this is part of the support polygon
+
+
+def support_margin(robot, cop: np.ndarray, forces: np.ndarray) -> float:
+    """Distance m of ``cop`` (2,) (the true CoP, :func:`true_cop`) inside the support polygon of
+    the last forward pass: the convex hull of the sole rectangles carrying more than CONTACT_N
+    (> 0 inside, < 0 outside, -inf when no sole carries load). A sole that tips onto an edge
+    still counts its whole rectangle, so a CoP pressed to that edge shows as a margin near 0.
+
+    ``forces`` (2,) N: the soles' normal forces of that pass in SIDES order
+    (:func:`sole_normal_force_array`). About 2 us: a compiled kernel on MuJoCo's own arrays.
+    """
+    from wbc import kernels  # numba: loaded with the first contact, not with wbc.measure
+
+    d = robot.mj_data
+    cache = robot.__dict__.get("_support_fn")
+    if cache is None:
+        local = []
+        for side in SIDES:
+            rect = robot.sole_rectangles[side]
+            (hx, hy), (cx, cy) = rect.half_size, rect.centre
+            local += [(cx + sx * hx, cy + sy * hy, 0.0) for sx, sy in
+                      ((1, 1), (1, -1), (-1, -1), (-1, 1))]
+        ids = np.array([robot.mj_sole_sites[s] for s in SIDES])
+        cache = robot.__dict__["_support_fn"] = (ids, np.array(local))
+    ids, local = cache
+    return kernels.support_margin(d.site_xpos, d.site_xmat, ids, local, forces, CONTACT_N,
+                                  cop)
+
+
+def sole_normal_force_array(robot) -> np.ndarray:
+    """:func:`sole_normal_forces` as an array (2,) N in SIDES order (a new array each call)."""
+    f = sole_normal_forces(robot)
+    return np.array([f[s] for s in SIDES])

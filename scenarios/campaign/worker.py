@@ -120,11 +120,22 @@ def result_row(task: RunTask, summary: dict, wall_s: float) -> dict[str, Any]:
         "w_perp_peak_m": float(resolved.certificate.w_perp or 0.0),
         "envelope_certified": bool((summary.get("envelope") or {}).get("certified", False)),
         "steps": int(summary.get("steps", 0)), "wall_s": wall_s,
+        **_true_cop(summary),
         "real_time_factor": float(summary.get("timing", {}).get("real_time_factor", math.nan)),
     })
     if summary.get("error"):
         row["error"] = str(summary["error"])
     return row
+
+
+def _true_cop(summary: dict) -> dict[str, float]:
+    """The true CoP's figures of a MuJoCo run's summary (NaN for runs without them)."""
+    tc = summary.get("true_cop") or {}
+    low = tc.get("margin_min_m")
+    return {"cop_margin_min_m": float(low) if low is not None else
+            (-math.inf if tc else math.nan),
+            "cop_violations": float(tc.get("violations", math.nan)),
+            "cop_gap_max_m": float(tc.get("gap_max_m", math.nan))}
 
 
 def _or_nan(measure, run_dir: Path) -> float:

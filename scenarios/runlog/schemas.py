@@ -62,11 +62,14 @@ SCHEMAS: dict[str, dict[str, Any]] = {
         "n": _arr("model error n^ applied [m]", XY),
         "pc_realised": _arr("realised cCoP [m]", XY),
         "cop": _arr("true CoP of the floor's normal forces [m] (NaN: no contact)", XY),
+        "cop_margin": _arr("distance of the true CoP inside the support polygon of the soles "
+                           "carrying > 1 N [m] (< 0 outside; null: no sole loaded)",
+                           {"type": ["number", "null"]}),
         "stance": _arr("feet in contact", {"type": "array", "items": {"type": "string"}}),
         "x": _arr("true state of both axes at the step's start, model coordinates "
                   "[m, m/s] (the 1 ms check between samples, scenarios.between)",
                   _arr("one step: x, y", _arr("one axis's state", {"type": "number"}))),
-    }, optional=("x", "cop")),
+    }, optional=("x", "cop", "cop_margin")),
     "/contact": _obj("walking's contact events since the last message", {
         "t": _num("simulated time [s]"),
         "touch_downs": _arr("soles detected landing from their contact force", _obj(

@@ -12,7 +12,31 @@ import json
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from controller.certificate import axis_variables, check_axis
+
+# m: a CoP on the polygon's edge (a sole rolling onto it) is inside, up to rounding
+COP_MARGIN_TOL = 1e-9
+EDGE_M = 1e-3  # a true CoP this close to the polygon's edge: the sole is rolling onto it
+
+
+def true_cop_summary(margin: np.ndarray, gap: np.ndarray, required: float) -> dict[str, Any]:
+    """The true CoP's figures over a run's 1 ms steps: its distance inside the support polygon
+    (``margin`` (M,) m, -inf where no sole carried load) against the ``required`` one, the steps
+    below it (``violations``; the edge itself counts as inside, a margin of -1e-17 is
+    rounding), the steps within EDGE_M of the edge (``edge_steps``), and its gap to the
+    realised cCoP (``gap`` (M,) m, max over the axes: the height and angular-momentum terms of
+    eq. 3.9 that the WBC does not cancel)."""
+    low = float(np.min(margin)) if margin.size else 0.0
+    return {"margin_min_m": low if np.isfinite(low) else None,
+            "margin_p01_m": float(np.percentile(margin, 1)) if np.all(np.isfinite(margin))
+            else None,
+            "required_m": required,
+            "violations": int(np.sum(~(margin >= required - COP_MARGIN_TOL))),
+            "edge_steps": int(np.sum(~(margin >= EDGE_M))),
+            "gap_max_m": float(np.max(gap, initial=0.0)),
+            "gap_p99_m": float(np.percentile(gap, 99)) if gap.size else 0.0}
 
 
 def write_summary(out: Path, ctx, axis_logs: dict, extra: dict[str, Any]) -> dict:
@@ -30,7 +54,8 @@ def write_summary(out: Path, ctx, axis_logs: dict, extra: dict[str, Any]) -> dic
     summary = {
         # an interrupted or crashed run certifies nothing beyond its ticks: never "passed"
         "passed": bound_violations == 0 and assumption == 0 and not extra.get("fell", False)
-        and not extra.get("error") and extra.get("status", "complete") == "complete",
+        and not extra.get("error") and extra.get("status", "complete") == "complete"
+        and not extra.get("true_cop", {}).get("violations", 0),
         "status": "complete",
         "ticks": 0,
         "variables": variables,

@@ -25,12 +25,19 @@ from robots.urdf import urdf_text
 from scenarios.progress import Progress
 from scenarios.runlog.frames import DESCRIPTION_TOPIC, FrameTree, viewer_urdf
 from scenarios.runlog.mcap import McapLog
-from scenarios.runlog.summary import write_summary
+from scenarios.runlog.summary import true_cop_summary, write_summary
 from scenarios.runlog.ticks import FEEDBACK_TOPIC, AxisTick, FeedbackTick, Injection
 from scenarios.sim.gaits import StandingGait, WalkingGait, sole_centre, support_box
 from scenarios.spec import AXES
 from wbc import WBCCommand, WholeBodyController
-from wbc.measure import realised_ccop, soles_only, true_com, true_cop
+from wbc.measure import (
+    realised_ccop,
+    sole_normal_force_array,
+    soles_only,
+    support_margin,
+    true_com,
+    true_cop,
+)
 
 FALL_HEIGHT_RATIO = 0.7  # base below 70 % of its standing height: fallen
 SETTLE_S = 0.5  # s: after a reset the soles are not yet pressed into the floor
@@ -150,8 +157,10 @@ class MujocoRun:
 class _Stats:
     """Per-step timings [us] and realisation errors [m], preallocated for the whole run."""
 
+    ROWS = ("wbc_us", "tick_us", "mj_us", "log_us", "cop_err", "cop_margin", "cop_gap")
+
     def __init__(self, n_steps: int, wall: float):
-        self.per_step = np.zeros((5, n_steps + 1))
+        self.per_step = np.zeros((len(self.ROWS), n_steps + 1))
         self.steps = 0  # filled columns
         self.mpc_us: list[float] = []  # one per MPC re-plan
         self.fell = False
@@ -160,13 +169,13 @@ class _Stats:
         self.sim_time = 0.0
 
     def record(self, k: int, wbc_us: float, tick_us: float, mj_us: float, log_us: float,
-               cop_err: float) -> None:
-        self.per_step[:, k] = wbc_us, tick_us, mj_us, log_us, cop_err
+               cop_err: float, cop_margin: float, cop_gap: float) -> None:
+        self.per_step[:, k] = wbc_us, tick_us, mj_us, log_us, cop_err, cop_margin, cop_gap
         self.steps = k + 1
 
     def column(self, name: str) -> np.ndarray:
         """One recorded series (at least one value, so that medians exist)."""
-        row = ("wbc_us", "tick_us", "mj_us", "log_us", "cop_err").index(name)
+        row = self.ROWS.index(name)
         return self.per_step[row, :max(self.steps, 1)]
 
     def summary(self, sim: MujocoRun, error: str) -> dict:
@@ -182,6 +191,8 @@ class _Stats:
             "steps": max(0, gait.lifts - (1 if gait.lift_off else 0)) if walking else 0,
             "distance_m": float(np.linalg.norm(c[:2] - sim.c_start)),
             "cop_realisation": {"max_m": float(cop.max()), "p99_m": float(np.percentile(cop, 99))},
+            "true_cop": true_cop_summary(self.column("cop_margin"), self.column("cop_gap"),
+                                         sim.ctx.scenario.certificate.cop_margin),
             "solver_failures": {"wbc": int(sim.wbc.failures),
                                 "mpc": int(gait.mpc.n_infeasible) if walking else 0},
             "timing": {"real_time_factor": self.sim_time / max(wall, 1e-9),
@@ -297,6 +308,7 @@ def _steps(sim: MujocoRun, stats: _Stats, wbc_log: WbcLog, n_steps: int, stop_at
         x_step = sim.states(recompute=False)
         sim.pc_last = realised_ccop(robot)
         cop = true_cop(robot)  # the same forward pass: the forces of step k
+        margin = support_margin(robot, cop, sole_normal_force_array(robot))
         cop_err = float(np.abs(sim.pc_last - (p_wbc - n_now)).max())
         if (k + 1 + sim.delay_ticks) % sim.tau_ticks == 0:
             sim.sensed[k + 1 + sim.delay_ticks] = sim.states()
@@ -304,12 +316,14 @@ def _steps(sim: MujocoRun, stats: _Stats, wbc_log: WbcLog, n_steps: int, stop_at
         t3 = time.perf_counter()
         if (k + 1) % pose_every == 0:
             _log_poses(sim, stats.sim_time)
-        wbc_log.add(stats.sim_time, out, p_cmd, n_now, sim.pc_last, cop, contact.stance, x_step)
+        wbc_log.add(stats.sim_time, out, p_cmd, n_now, sim.pc_last, cop, margin, contact.stance,
+                    x_step)
         if (k + 1) % sim.tau_ticks == 0:
             wbc_log.flush(sim.mcap)
             _log_contact(sim, stats.sim_time)
         stats.record(k, out.qp_solve_us, 1e6 * (t1 - t0), 1e6 * (t2 - t1),
-                     1e6 * (time.perf_counter() - t3), cop_err)
+                     1e6 * (time.perf_counter() - t3), cop_err, margin,
+                     float(np.abs(cop - sim.pc_last).max()))
         sim.progress.update(stats.sim_time)
         if (k + 1) % FALL_CHECK_EVERY == 0 and sim.fell():
             stats.fell = True
@@ -343,16 +357,19 @@ class WbcLog:
     state (2, n) at the step's start t - h, written as one /wbc message per feedback period
     (arrays, one entry per 1 ms step, t its end)."""
 
-    FIELDS = ("t", "status", "qp_us", "tick_us", "pc_cmd", "n", "pc_realised", "cop", "stance",
-              "x")
+    FIELDS = ("t", "status", "qp_us", "tick_us", "pc_cmd", "n", "pc_realised", "cop",
+              "cop_margin", "stance", "x")
 
     def __init__(self):
         self.rows: dict[str, list] = {f: [] for f in self.FIELDS}
 
-    def add(self, t, out, p_cmd, n_now, pc, cop, stance, x) -> None:
+    def add(self, t, out, p_cmd, n_now, pc, cop, margin, stance, x) -> None:
+        # strict JSON: no sole loaded (a fall) has no margin
+        margin = margin if np.isfinite(margin) else None
         for name, value in zip(self.FIELDS, (t, out.status, out.qp_solve_us, out.tick_us,
                                              p_cmd.tolist(), n_now.tolist(), pc.tolist(),
-                                             cop.tolist(), stance, x.tolist()), strict=True):
+                                             cop.tolist(), margin, stance, x.tolist()),
+                               strict=True):
             self.rows[name].append(value)
 
     def flush(self, mcap: McapLog) -> None:

@@ -35,6 +35,8 @@ BOUNDWALK = [sys.executable, "-m", "scenarios.cli"]
 # eps_abs = 1e-6 solutions on most ticks: against the previous recording the largest change was
 # 1.8e-5 m in one tick's realised cCoP (walk-all-disturbances, tick 308; states within 1.8e-7 m,
 # a utilisation 0.9017934 -> 0.9017920), every check verdict and exit code unchanged.
+# Re-recorded when the true CoP's support check came (issue 13): /feedback bit-identical; the
+# summaries gained their "true_cop" entry and the check texts one "true CoP" line, nothing else.
 TOLERANCE = {"stand-3s": 1e-6, "walk-5s": 1e-6, "walk-all-disturbances-5s": 1e-6}
 # name -> (scenario file of today's catalogue, copied as it was, and the simulated time [s])
 RUNS = {

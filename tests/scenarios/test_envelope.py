@@ -151,7 +151,8 @@ def test_cell_budgets_group_runs_by_cell_and_ignore_failed_runs():
 
 def test_envelope_of_matches_the_family_only():
     assert envelope_of(walk()).name == "talos-walking"
-    assert envelope_of(walk(robot="g1")) is None
+    assert envelope_of(walk(robot="g1")).name == "g1-walking"  # one envelope per robot
+    assert envelope_of(walk(ground="compliant")) is None
     assert envelope_of(catalog.load("stand")) is None
 
 

@@ -230,3 +230,32 @@ def test_an_emergency_stop_late_in_the_walks_last_step_comes_to_rest(tmp_path):
     assert summary["solver_failures"] == {"wbc": 0, "mpc": 0}, summary["solver_failures"]
     assert summary["passed"] and not summary["fell"] and summary["at_rest"]["dcm_in_support"]
     assert summary["steps"] == 1
+
+
+def test_the_true_cop_keeps_its_margin_inside_the_support_every_step(walk_run, capsys):
+    """The walk's true CoP (MuJoCo's contact forces) stays well inside the soles that carry
+    load, at every 1 ms step; the check prints it from the log."""
+    out, summary = walk_run
+    tc = summary["true_cop"]
+    assert tc["violations"] == 0 and tc["margin_min_m"] > 0.005, tc
+    # what the WBC does not cancel (eq. 3.9's height and angular-momentum terms) is measured
+    assert 0.0 < tc["gap_max_m"] < 0.1
+    assert cli(["check", str(out)]) == 0
+    assert "true CoP (every 1 ms step" in capsys.readouterr().out
+
+
+def test_a_true_cop_closer_to_the_edge_than_declared_fails_the_run_and_its_check(tmp_path,
+                                                                               capsys):
+    """On one sole the true CoP is at most the half-width, 50 mm, from the sole's side edges: a
+    declared 60 mm margin cannot hold through the first step, and both the run and its check
+    say so (every bound of the certificate holding)."""
+    out = tmp_path / "walk"
+    summary = run(short("walk", 1.5, **{"certificate.cop_margin": 0.06,
+                                        "record.rerun": False}), out, quiet=True)
+    assert summary["bound_violations"] == 0 and summary["assumption_violations"] == 0
+    assert summary["true_cop"]["violations"] > 0 and not summary["passed"]
+    assert summary["true_cop"]["margin_min_m"] < 0.05
+    capsys.readouterr()
+    assert cli(["check", str(out)]) == 1
+    printed = capsys.readouterr().out
+    assert "required 60.0 mm" in printed and "check: FAILED" in printed
