@@ -1,4 +1,4 @@
-"""Robust walking MPC solve time: median / p99 of one cycle (both axes, build + ProxQP) [us].
+"""Robust walking MPC solve time: median / p99 of one cycle (both axes, build + solve) [us].
 
 Closed loop on the exact linear LIP (P->CCdot), walking forward at 0.2 m/s with a bounded random
 input disturbance, then an emergency stop. Run: ``.venv/bin/python -m bench.bench_mpc``.
@@ -35,6 +35,9 @@ def run(t_walk: float = 12.0, tau: float = 0.01, u_peak: float = 0.004, seed: in
         "p99_us": round(float(np.percentile(ts, 99)), 1),
         "max_us": round(float(ts.max()), 1),
         "infeasible": mpc.n_infeasible,
+        # axis solves answered exactly by controller.walking.dual, and those left to ProxQP
+        "exact_solves": mpc.n_exact,
+        "proxqp_fallbacks": mpc.n_fallbacks,
     }
 
 

@@ -18,9 +18,11 @@ the reference the CoM feedback u = u_ref + K (x - x_ref) (3.33) tracks:
 - cost: CoM velocity near v_cmd, cCoP near the support centre, small u_ref differences, steps near
   the nominal step (v_cmd * t_step, nominal width) and a small pull of x_ref(0) toward the measure.
 
-Solved with ProxSuite ProxQP (dense), one QP per axis built once with fixed dimensions and
-updated every cycle (only entries change when the step phase moves the sample/foot assignment),
-warm-started from the previous primal-dual solution.
+Solved per axis by an exact dual active-set method (``controller.walking.dual``: the QP's optimum
+from its active rows, checked against the KKT conditions to 1e-10), warm-started from the previous
+cycle's active rows; a problem it does not answer with a checked optimum (infeasible, iteration
+cap, dependent rows) goes to ProxSuite ProxQP (dense, one QP per axis built once with fixed
+dimensions, warm-started), counted in ``n_fallbacks``, whose failure analysis is unchanged.
 
 Model P->CCdot (``pcc``, state (c, cdot), input p_c) uses the sets above. Model Pd->XP (``pdxp``,
 state (xi, p_c), input p_c_des, p_c' = gamma (p_c_des - p_c), eq. 3.13) walks too, with constraints
@@ -66,7 +68,7 @@ import numpy as np
 
 from controller.models import CoMModel, Gains, closed_loop, dcm, jury_violations
 from controller.qp_backend import proxqp
-from controller.walking import diagnose, solve
+from controller.walking import diagnose, dual, solve
 from controller.walking.assemble import QPAssembly
 from controller.walking.config import (
     Footstep,
@@ -150,6 +152,10 @@ class RobustWalkingMPC(QPAssembly):
         self.plan: Plan | None = None
         self.n_solves = 0
         self.n_infeasible = 0
+        self.n_exact = 0  # axis solves answered by controller.walking.dual
+        self.n_fallbacks = 0  # axis solves it handed to ProxQP
+        empty = (np.zeros(0, dtype=np.int64), np.zeros(0))
+        self._active = [empty, empty]  # each axis's active rows and sides at the last optimum
         self.last_failure: str | None = None
         self._u_prev: np.ndarray | None = None
         self._planned: dict[int, np.ndarray] = {}
@@ -258,13 +264,9 @@ class RobustWalkingMPC(QPAssembly):
         for ax in (0, 1):
             problem = self._assemble(ax, x_meas[ax], sa, b, frozen)
             problems.append(problem)
-            qp = self._qps[ax]
-            if qp is None:
-                self._qps[ax] = qp = solve.new_qp(self.config, self.nz, self.n_in, problem)
-            else:
-                solve.resolve(qp, self.config, problem)
-            statuses.append(qp.results.info.status)
-            sols.append(np.array(qp.results.x))
+            z, status = self._solve_axis(ax, problem)
+            statuses.append(status)
+            sols.append(z)
         self.n_solves += 1
 
         failures = []
@@ -276,6 +278,24 @@ class RobustWalkingMPC(QPAssembly):
         if failures:
             return self._fail(t, x_meas, failures, problems, us)
         return self._accept(t, b, sols, statuses, us)
+
+    def _solve_axis(self, ax: int, problem) -> tuple[np.ndarray, object]:
+        """The exact dual active-set solve, warm-started from last cycle's active rows; ProxQP
+        (counted in ``n_fallbacks``) when it does not return a checked optimum."""
+        st, z, _, rows, nu, _ = dual.solve(problem, *self._active[ax], tol=dual.TOL)
+        if st == dual.OPTIMAL:
+            self.n_exact += 1
+            ineq = problem[3][rows] != problem[4][rows]
+            self._active[ax] = (rows[ineq], nu[ineq])
+            return z, proxqp.QPSolverOutput.PROXQP_SOLVED
+        self.n_fallbacks += 1
+        self._active[ax] = (np.zeros(0, dtype=np.int64), np.zeros(0))
+        qp = self._qps[ax]
+        if qp is None:
+            self._qps[ax] = qp = solve.new_qp(self.config, self.nz, self.n_in, problem)
+        else:
+            solve.resolve(qp, self.config, problem)
+        return np.array(qp.results.x), qp.results.info.status
 
     def _check_grid(self, t: float) -> None:
         cfg = self.config
