@@ -190,6 +190,9 @@ class _Stats:
                        "tick_us_median": float(np.median(self.column("tick_us"))),
                        # how the WBC ticks were solved: wbc.kkt's fast path or ProxQP
                        "wbc_solves": sim.wbc.counts(),
+                       # how the MPC's axis QPs were solved: controller.walking.dual or ProxQP
+                       "mpc_solves": {"exact": int(gait.mpc.n_exact) if walking else 0,
+                                      "fallback": int(gait.mpc.n_fallbacks) if walking else 0},
                        "mujoco_step_us_median": float(np.median(self.column("mj_us"))),
                        "logging_us_mean": float(np.mean(self.column("log_us"))),
                        "wall_s": wall,
