@@ -68,7 +68,7 @@ import numpy as np
 
 from controller.models import CoMModel, Gains, closed_loop, dcm, jury_violations
 from controller.qp_backend import proxqp
-from controller.walking import diagnose, dual, solve
+from controller.walking import diagnose, solve
 from controller.walking.assemble import QPAssembly
 from controller.walking.config import (
     Footstep,
@@ -282,6 +282,9 @@ class RobustWalkingMPC(QPAssembly):
     def _solve_axis(self, ax: int, problem) -> tuple[np.ndarray, object]:
         """The exact dual active-set solve, warm-started from last cycle's active rows; ProxQP
         (counted in ``n_fallbacks``) when it does not return a checked optimum."""
+        # imported here: dual loads numba, which building the CLI must not (tests/layout)
+        from controller.walking import dual
+
         st, z, _, rows, nu, _ = dual.solve(problem, *self._active[ax], tol=dual.TOL)
         if st == dual.OPTIMAL:
             self.n_exact += 1
