@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import time
 
 import numpy as np
 
@@ -22,6 +23,17 @@ def run(t_walk: float = 12.0, tau: float = 0.01, u_peak: float = 0.004, seed: in
     tight = Tightening.numeric(model, tau, gains, u_peak)
     cfg = MPCConfig(v_cmd=(0.2, 0.0), t_start=0.5)
     mpc = RobustWalkingMPC(model, tau, gains, cfg, tight, tight)
+    # CPU time beside the wall clock: on a loaded machine one preempted cycle of the 120 sets
+    # the wall-clock p99 (measured: 8.8 ms at load 5.7 against 0.5 ms at load 3.4)
+    cpu, solve = [], mpc.solve
+
+    def timed(*args):
+        c0 = time.thread_time_ns()
+        plan = solve(*args)
+        cpu.append((time.thread_time_ns() - c0) / 1e3)
+        return plan
+
+    mpc.solve = timed
     times = [tick.plan.solve_us
              for tick in mpc_closed_loop(mpc, t_walk, u_peak, seed, stop_at=t_walk - 3.0)
              if tick.plan is not None]
@@ -34,6 +46,8 @@ def run(t_walk: float = 12.0, tau: float = 0.01, u_peak: float = 0.004, seed: in
         "median_us": round(float(np.median(ts)), 1),
         "p99_us": round(float(np.percentile(ts, 99)), 1),
         "max_us": round(float(ts.max()), 1),
+        "cpu_median_us": round(float(np.median(cpu[1:])), 1),
+        "cpu_p99_us": round(float(np.percentile(cpu[1:], 99)), 1),
         "infeasible": mpc.n_infeasible,
         # axis solves answered exactly by controller.walking.dual, and those left to ProxQP
         "exact_solves": mpc.n_exact,

@@ -77,7 +77,9 @@ def figures(repeats: int) -> dict:
     load = _load()
     mpc = bench_mpc.run()
     out["mpc"] = {"load": load, "median_us": mpc["median_us"], "p99_us": mpc["p99_us"],
-                  "ratio": mpc["median_us"] / floor, "cycles": mpc["cycles"]}
+                  "cpu_median_us": mpc["cpu_median_us"], "cpu_p99_us": mpc["cpu_p99_us"],
+                  "ratio": mpc["median_us"] / floor, "cycles": mpc["cycles"],
+                  "proxqp_fallbacks": mpc["proxqp_fallbacks"]}
     for rerun in (True, False):
         t = closed_loop(rerun, repeats)
         step_us = 1e3 / max(t["real_time_factor"], 1e-9)
@@ -109,7 +111,9 @@ def _lines(res: dict, prev: dict | None) -> list[str]:
                      f"load {w['load']}")
     m = res["mpc"]
     lines.append(f"mpc: solve median {m['median_us']:.0f} us{change('mpc', 'median_us')}, p99 "
-                 f"{m['p99_us']:.0f} us, ratio {m['ratio']:.1f}, load {m['load']}")
+                 f"{m['p99_us']:.0f} us (CPU median {m['cpu_median_us']:.0f}, p99 "
+                 f"{m['cpu_p99_us']:.0f}), ratio {m['ratio']:.1f}, ProxQP fallbacks "
+                 f"{m['proxqp_fallbacks']}, load {m['load']}")
     for key in ("closed_loop_recording", "closed_loop_no_recording"):
         c = res[key]
         s = c["wbc_solves"]
