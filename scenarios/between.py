@@ -27,12 +27,12 @@ import numpy as np
 from controller.certificate import RTOL
 from controller.intersample import intersample_bounds
 from scenarios import schema
-from scenarios.budgets import budget_for
+from scenarios.between_bounds import SUPREMUM_RTOL, allowance, has_between
 from scenarios.logcheck import IncompleteLogError, certificate_of
 from scenarios.runlog.mcap import read_mcap
 from scenarios.spec import AXES, ScenarioError
 
-__all__ = ["BetweenResult", "check_between", "write_between"]
+__all__ = ["BetweenResult", "check_between", "save_between", "write_between"]
 
 
 @dataclass(frozen=True)
@@ -70,15 +70,15 @@ def _steps(run_dir: Path, n_states: int) -> tuple[np.ndarray, np.ndarray, np.nda
     return t - h, x, pc
 
 
-def check_between(run_dir: str | Path, rtol: float = 1e-7) -> BetweenResult:
+def check_between(run_dir: str | Path, rtol: float = SUPREMUM_RTOL) -> BetweenResult:
     """Check every 1 ms state of a MuJoCo run against the inter-sample bounds."""
     run_dir = Path(run_dir)
     sc = schema.load(run_dir / "scenario.toml")
-    if sc.plant != "mujoco" or sc.model == "pdxp":
+    if not has_between(sc):
         raise ScenarioError(f"model: the 1 ms check needs a MuJoCo run of model pcc or px, got "
                             f"{sc.plant} / {sc.model}")
     cert, ticks = certificate_of(run_dir)
-    delta, impulse = _allowance(sc)
+    delta, impulse = allowance(sc)
     bounds = intersample_bounds(cert, rtol=rtol, deviation=delta, impulse=impulse)
     t, x, pc = _steps(run_dir, cert.model.n_states)
     tau = cert.tau
@@ -120,23 +120,18 @@ def check_between(run_dir: str | Path, rtol: float = 1e-7) -> BetweenResult:
     return BetweenResult(variables, assumption, delta, len(t), worst, impulse, worst_impulse)
 
 
-def _allowance(sc) -> tuple[float, float]:
-    """(deviation [m], impulse [m s]) the check allows: the logged impulse bound if the run
-    declares one (an envelope's calibration), else twice the instantaneous budget as a sup."""
-    declared = sc.certificate
-    if declared.wbc_impulse is not None:
-        return 0.0, declared.wbc_impulse
-    inst = declared.wbc_instantaneous  # logged by the run (older logs: the budget file)
-    return 2.0 * (inst if inst is not None else budget_for(sc).instantaneous), 0.0
-
-
 def write_between(run_dir: str | Path) -> BetweenResult:
     """Check a run between its instants and write ``between.json`` beside its summary."""
     result = check_between(run_dir)
+    save_between(run_dir, result)
+    return result
+
+
+def save_between(run_dir: str | Path, result: BetweenResult) -> None:
+    """Write ``result`` as ``run_dir/between.json``."""
     (Path(run_dir) / "between.json").write_text(json.dumps({
         "passed": result.passed, "assumption_violations": result.assumption_violations,
         "deviation_m": result.deviation, "deviation_max_m": result.deviation_max,
         "impulse_m_s": result.impulse, "impulse_max_m_s": result.impulse_max,
         "steps": result.steps,
         "variables": result.variables}, indent=2))
-    return result

@@ -47,6 +47,11 @@ def run_scenario(name_or_path: str, out: str | None, quiet: bool, overrides: dic
         rrd = run_dir / "recording.rrd"
         if rrd.exists():  # never a path that is not there (no recording, or a sweep cut short)
             print(f"recording: {rrd}  (open: boundwalk view {run_dir})")
+    failed_recordings = _failed_recordings(summary, runs)
+    for run_dir, error in failed_recordings:
+        print(f"boundwalk: the recording of {run_dir} failed ({error}); its data.mcap and "
+              f"summary.json are complete (`boundwalk recover {run_dir}` builds it again)",
+              file=sys.stderr)
     if status == "interrupted":
         print(f"boundwalk: interrupted after {_ticks(summary)} feedback ticks; the log up to "
               f"there is in {out_dir}", file=sys.stderr)
@@ -55,24 +60,48 @@ def run_scenario(name_or_path: str, out: str | None, quiet: bool, overrides: dic
         print(f"boundwalk: the run crashed: {_error(summary)} (log kept in {out_dir})",
               file=sys.stderr)
         return exits.BAD_INPUT
+    if not summary["passed"] and _controller_failed(summary):
+        return exits.FAILED  # the verdict, which the log backs whole, comes first
+    if failed_recordings:  # the run did not make every output it was asked for
+        return exits.BAD_INPUT
     return exits.OK if summary["passed"] else exits.FAILED
+
+
+def _failed_recordings(summary: dict, runs: list[Path]) -> list[tuple[Path, str]]:
+    """(run directory, error) of each recording that failed to build."""
+    rows = summary.get("sweep") or [summary]
+    return [(run_dir, row["recording"].get("error", ""))
+            for run_dir, row in zip(runs, rows, strict=False)
+            if row.get("recording", {}).get("status") == "failed"]
+
+
+def _controller_failed(summary: dict) -> bool:
+    """A bound or assumption violated, or a fall, in the ticks logged."""
+    rows = summary.get("sweep") or [summary]
+    return any(r.get("fell") or r.get("assumption_violations") or any(
+        v.get("violations") for v in r.get("variables", {}).values()) for r in rows)
 
 
 def _print_between(run_dir: Path) -> bool:
     """The 1 ms check of a MuJoCo run (``scenarios.between``), one line; True on a violation.
     A run it does not apply to (the linear plant, Pd->XP, no 1 ms states) says why."""
     from scenarios import schema
-    from scenarios.between import write_between
+    from scenarios.between import check_between, save_between
+    from scenarios.between_bounds import has_between
     from scenarios.logcheck import IncompleteLogError
 
     sc = schema.load(run_dir / "scenario.toml")
-    if sc.plant != "mujoco" or sc.model == "pdxp":
+    if not has_between(sc):
         return False  # the linear plant flows exactly under its held input; Pd->XP: refused
     try:
-        result = write_between(run_dir)
+        result = check_between(run_dir)
     except IncompleteLogError as exc:
         print(f"between the instants: not checked ({exc})")
         return False
+    try:
+        save_between(run_dir, result)
+    except OSError as exc:  # a read-only log is still checked: only the file is not written
+        print(f"between.json not written ({exc.filename}: {exc.strerror})")
     bound_violations = sum(v["violations"] for v in result.variables.values())
     utils = ", ".join(f"{k} {v['utilisation']:.3f}" for k, v in result.variables.items())
     allowed = (f"impulse {result.impulse_max * 1e3:.3g} of {result.impulse * 1e3:.3g} mm s"
@@ -127,6 +156,9 @@ def check_log(run_dir: Path) -> int:
         verdict = "passed" if result.passed and not between_bad else "FAILED" \
             if violated or result.fell else "INCOMPLETE"  # no violation so far, run cut short
         print(f"check: {verdict}")
+        if result.index:
+            print(f"note: data.mcap: {result.index}; every message was read from its data "
+                  "section, but indexed readers (Foxglove, mcap tools) need the index")
         failed = failed or violated or result.fell
     if failed:
         return exits.FAILED
@@ -187,12 +219,15 @@ def _list() -> int:
 
 
 def _check(args: argparse.Namespace) -> int:
-    from scenarios.logcheck import IncompleteLogError
+    from scenarios.logcheck import DamagedLogError, IncompleteLogError
 
     try:
         return check_log(args.run_dir)
     except IncompleteLogError as exc:
         print(f"boundwalk: incomplete log: {exc}", file=sys.stderr)
+        return exits.BAD_INPUT
+    except DamagedLogError as exc:
+        print(f"boundwalk: damaged log: {exc}", file=sys.stderr)
         return exits.BAD_INPUT
 
 

@@ -15,5 +15,6 @@ BAD_INPUT = 2
 INTERRUPTED = 130
 
 EPILOG = (f"exit codes: {OK} pass; {FAILED} a bound or assumption violated, or the robot fell "
-          f"(FELL); {BAD_INPUT} bad input, a crashed run, or a bad, incomplete or mismatched "
-          f"log; {INTERRUPTED} interrupted (SIGINT/SIGTERM)")
+          f"(FELL); {BAD_INPUT} bad input, a crashed run, a run whose recording failed to build "
+          f"(the log and summary complete; a violation or fall is still {FAILED}), or a bad, "
+          f"damaged, incomplete or mismatched log; {INTERRUPTED} interrupted (SIGINT/SIGTERM)")

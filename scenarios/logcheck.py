@@ -19,6 +19,7 @@ from controller.certificate import Certificate, axis_variables, check_axis, make
 from controller.errors import BoundwalkError
 from controller.models import CoMModel, Gains
 from scenarios import schema
+from scenarios.between_bounds import between_record
 from scenarios.runlog.mcap import STATUS_TOPIC, McapContents, read_contents
 from scenarios.runlog.rundir import final_dir
 from scenarios.runlog.series import unit_of
@@ -26,8 +27,9 @@ from scenarios.runlog.ticks import FEEDBACK_TOPIC, FeedbackTick, axis_arrays, re
 from scenarios.runner import SCENARIO_METADATA, source_bounds
 from scenarios.spec import AXES
 
-__all__ = ["CheckResult", "IncompleteLogError", "LogMismatchError", "certificate_of", "check",
-           "print_table", "recomputed_certificate", "resolved_of"]
+__all__ = ["CheckResult", "DamagedLogError", "IncompleteLogError", "LogMismatchError",
+           "certificate_of", "check", "check_ticks", "missing_ticks", "print_table",
+           "recomputed_certificate", "refuse_damaged", "resolved_of"]
 
 
 class IncompleteLogError(BoundwalkError):
@@ -36,6 +38,19 @@ class IncompleteLogError(BoundwalkError):
 
 class LogMismatchError(BoundwalkError):
     """A scenario.toml that is not the one its data.mcap was written with."""
+
+
+class DamagedLogError(BoundwalkError):
+    """A data.mcap with damaged records (a chunk whose CRC or decompression fails): what it
+    says cannot be trusted whole, so it is checked by no one."""
+
+
+def refuse_damaged(path: Path, log: McapContents) -> None:
+    """Raise :class:`DamagedLogError` naming the file and the damage, if any."""
+    if log.damaged:
+        raise DamagedLogError(f"{path}: {'; '.join(log.damaged)} (the intact records hold "
+                              f"{sum(len(v) for v in log.messages.values())} of its messages "
+                              "read; a damaged log is checked by no one)")
 
 
 CHECKED_TOPICS = [FEEDBACK_TOPIC, "/certificate", STATUS_TOPIC]
@@ -47,12 +62,15 @@ class CheckResult:
     """The verdict of a log: per variable row (``c_x``, ``pc_y``, ``Z_x`` ...) its max error,
     bound, utilisation and violations; the assumption violations; ``fell`` (the robot fell: the
     run ended early, a failure); ``incomplete``: ``""`` or why the log does not cover the whole
-    run (interrupted, crashed, killed, truncated). Passed when none of these."""
+    run (interrupted, crashed, killed, truncated, ticks missing). Passed when none of these;
+    ``index`` (a cut or damaged summary section: every message read, indexed readers need it
+    rebuilt) is said beside the verdict, not in it."""
 
     variables: dict[str, dict[str, float]]
     assumption_violations: int
     fell: bool = False
     incomplete: str = ""
+    index: str = ""  # "" or what is wrong with data.mcap's index (no message lost)
 
     @property
     def violated(self) -> bool:
@@ -88,7 +106,8 @@ def _compare_hash(run_dir: Path, text: str, log: McapContents) -> None:
             f"log's own scenario is its '{SCENARIO_METADATA}' metadata)")
 
 
-def _compare(run_dir: Path, log: McapContents, cert: Certificate, extra_u_peak: float) -> None:
+def _compare(run_dir: Path, log: McapContents, cert: Certificate, extra_u_peak: float,
+             sc) -> None:
     """Refuse a scenario.toml whose certificate differs from the log's /certificate record
     (what catches an edit in a log written before the hash)."""
     mismatch = f"{run_dir / 'scenario.toml'} does not match data.mcap"
@@ -106,6 +125,23 @@ def _compare(run_dir: Path, log: McapContents, cert: Certificate, extra_u_peak: 
         if not _same(bound, cert.bounds.get(key, float("nan"))):
             raise LogMismatchError(f"{mismatch}: bound {key} {cert.bounds.get(key)!r} != "
                                    f"{bound!r}")
+    if logged.get("between") is not None:  # older logs have none: nothing to compare
+        _compare_between(mismatch, logged["between"], between_record(sc, cert))
+
+
+def _compare_between(mismatch: str, logged: dict, mine: dict | None) -> None:
+    """The inter-sample allowance and bounds as the scenario gives them against the log's."""
+    if mine is None:
+        raise LogMismatchError(f"{mismatch}: the log has inter-sample bounds, the scenario "
+                               "has no 1 ms check")
+    for key in ("deviation", "impulse"):
+        if not _same(logged[key], mine[key]):
+            raise LogMismatchError(f"{mismatch}: between.{key} {mine[key]!r} != "
+                                   f"{logged[key]!r}")
+    for key, bound in logged["bounds"].items():
+        if not _same(bound, mine["bounds"].get(key, float("nan"))):
+            raise LogMismatchError(f"{mismatch}: between.bounds.{key} "
+                                   f"{mine['bounds'].get(key)!r} != {bound!r}")
 
 
 def certificate_of(run_dir: Path) -> tuple[Certificate, list[FeedbackTick]]:
@@ -136,11 +172,15 @@ def _incomplete(log: McapContents, ticks: list, sc, run_dir: Path) -> tuple[str,
         if len(ticks) == sc.n_ticks and log.data_complete:  # a log from before /status
             return "", False
         cut = f", {log.note}" if log.note else ""
-        return (f"no end record after {len(ticks)} of {sc.n_ticks} ticks{cut}: the run was "
-                f"killed or is still running (`boundwalk recover {final_dir(run_dir)}` "
-                "rebuilds its index, summary and recording)"), False
+        what = f"{run_dir / 'data.mcap'}: no end record after {len(ticks)} of {sc.n_ticks} " \
+               f"ticks{cut}"
+        if run_dir != final_dir(run_dir):  # a staging directory: the run never ended
+            return (f"{what}: the run was killed or is still running (`boundwalk recover "
+                    f"{final_dir(run_dir)}` rebuilds its index, summary and recording)"), False
+        # a run only moves into place once its end is logged: this file was cut since
+        return f"{what} (cut or damaged after the run ended)", False
     if log.note:
-        return log.note, False
+        return f"{run_dir / 'data.mcap'}: {log.note}", False
     if status["status"] != "complete":
         detail = f": {status['error']}" if status.get("error") else ""
         return (f"the run was {status['status']} after {len(ticks)} of {sc.n_ticks} "
@@ -152,27 +192,57 @@ def _incomplete(log: McapContents, ticks: list, sc, run_dir: Path) -> tuple[str,
     return "", False
 
 
+def check_ticks(cert: Certificate, ticks: list[FeedbackTick]) -> tuple[dict, int]:
+    """The variables table and the assumption violations of ``ticks``, each run of consecutive
+    ticks checked alone: across a gap (ticks lost to a damaged chunk) no period links the two
+    states either side, so checking them as one would report violations that never were."""
+    a, b = cert.model.discretise(cert.tau)
+    variables: dict[str, dict[str, float]] = {}
+    assumption = 0
+    starts = [n for n in range(1, len(ticks)) if ticks[n].tick != ticks[n - 1].tick + 1]
+    for lo, hi in zip([0, *starts], [*starts, len(ticks)], strict=True):
+        for axis in AXES:
+            chk = check_axis(cert, *axis_arrays(ticks[lo:hi], axis, a, b))
+            assumption += chk.assumption_violations
+            for key, row in axis_variables(chk, axis).items():
+                seen = variables.setdefault(key, row)
+                if seen is not row:  # a later run of ticks: the worst of both
+                    variables[key] = {"max_error": max(seen["max_error"], row["max_error"]),
+                                      "bound": row["bound"],
+                                      "utilisation": max(seen["utilisation"], row["utilisation"]),
+                                      "violations": seen["violations"] + row["violations"]}
+    return variables, assumption
+
+
+def missing_ticks(ticks: list[FeedbackTick]) -> str:
+    """``""`` if the ticks are 0, 1, ... without a gap, else which are missing (a log recovered
+    around a damaged chunk keeps the ticks on either side of it)."""
+    for n, tick in enumerate(ticks):
+        if tick.tick != n:
+            return f"feedback ticks {n} to {tick.tick - 1} are missing (lost to damage)"
+    return ""
+
+
 def check_run(run_dir: Path) -> CheckResult:
     """Check one run directory (scenario.toml and data.mcap)."""
     for name in ("scenario.toml", "data.mcap"):
         if not (run_dir / name).exists():
             raise IncompleteLogError(f"{run_dir}: missing {name}")
     log = read_contents(run_dir / "data.mcap", CHECKED_TOPICS)
+    refuse_damaged(run_dir / "data.mcap", log)
     _compare_hash(run_dir, (run_dir / "scenario.toml").read_text(), log)
     sc = resolved_of(run_dir)
     cert = recomputed_certificate(sc)
-    _compare(run_dir, log, cert, sc.certificate.wbc_budget)
+    _compare(run_dir, log, cert, sc.certificate.wbc_budget, sc)
     ticks = [FeedbackTick.from_message(m) for m in log.messages.get(FEEDBACK_TOPIC, [])]
     if not ticks:
         raise IncompleteLogError(f"{run_dir / 'data.mcap'}: {log.note or 'no /feedback messages'}")
     incomplete, fell = _incomplete(log, ticks, sc, run_dir)
-    a, b = cert.model.discretise(cert.tau)
-    variables, assumption = {}, 0
-    for axis in AXES:
-        chk = check_axis(cert, *axis_arrays(ticks, axis, a, b))
-        assumption += chk.assumption_violations
-        variables.update(axis_variables(chk, axis))
-    return CheckResult(variables, assumption, fell, incomplete)
+    gap = missing_ticks(ticks)
+    if gap and not incomplete:
+        incomplete = gap
+    variables, assumption = check_ticks(cert, ticks)
+    return CheckResult(variables, assumption, fell, incomplete, log.index)
 
 
 def check(run_dir: str | Path) -> dict[str, CheckResult]:

@@ -35,9 +35,13 @@ class Progress:
         self._start = self._clock()
         return self._start
 
-    def update(self, sim_time: float) -> None:
+    def due(self, sim_time: float) -> bool:
+        """Whether :meth:`update` at ``sim_time`` reports it (shown, or counted when quiet)."""
         # the tolerance: 1.0 - 0.9 is just below 0.1 in floating point
-        if sim_time - self._shown < EVERY - 1e-9:
+        return sim_time - self._shown >= EVERY - 1e-9
+
+    def update(self, sim_time: float) -> None:
+        if not self.due(sim_time):
             return
         self.real_time_factor = sim_time / max(self._clock() - self._start, 1e-9)
         if self._bar is not None:

@@ -5,16 +5,24 @@ no statistics) and no summary.json. Everything the sequential reader finds is ke
 rewritten with an index and a ``/status`` record ``killed``, summary.json is computed from its
 ticks by the same checks as a run's, the recording rebuilt, and the directory moved to ``<out>``.
 ``boundwalk check`` then still calls it incomplete: recovery restores a log, not a verdict.
+A damaged chunk loses its own messages only: the intact ones after it are kept, and the summary
+names the damage. A finished run whose recording failed to build gets it built again.
 """
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from types import SimpleNamespace
 
-from scenarios.logcheck import IncompleteLogError, recomputed_certificate, resolved_of
-from scenarios.runlog.mcap import reindex
-from scenarios.runlog.rerun import write_rrd
+from scenarios.logcheck import (
+    IncompleteLogError,
+    check_ticks,
+    recomputed_certificate,
+    resolved_of,
+)
+from scenarios.runlog.mcap import read_contents, reindex
+from scenarios.runlog.rerun import build_recording
 from scenarios.runlog.rundir import (
     RunDirError,
     RunLock,
@@ -22,9 +30,8 @@ from scenarios.runlog.rundir import (
     move_into_place,
     staging_dir,
 )
-from scenarios.runlog.summary import write_summary
-from scenarios.runlog.ticks import axis_arrays, read_feedback
-from scenarios.spec import AXES
+from scenarios.runlog.summary import amend_summary, write_summary
+from scenarios.runlog.ticks import FEEDBACK_TOPIC, FeedbackTick
 
 __all__ = ["recover"]
 
@@ -36,6 +43,10 @@ def recover(path: str | Path, force: bool = False) -> tuple[dict, Path]:
     return its new summary and the run directory."""
     out = final_dir(Path(path))
     staging = staging_dir(out)
+    if not staging.is_dir() and _recording_failed(out):
+        with RunLock(out):
+            summary = json.loads((out / "summary.json").read_text())
+            return amend_summary(out, summary, recording=build_recording(out)), out
     if not staging.is_dir():
         raise RunDirError(f"{staging}: no killed run to recover there (a run that ended, even "
                           "interrupted or crashed, needs no recovery)")
@@ -50,18 +61,28 @@ def recover(path: str | Path, force: bool = False) -> tuple[dict, Path]:
                 raise IncompleteLogError(f"{staging}: missing {name}, nothing to recover")
         sc = resolved_of(staging)
         cert = recomputed_certificate(sc)
-        ticks, _note = read_feedback(staging)
+        log = read_contents(staging / "data.mcap", [FEEDBACK_TOPIC])
+        ticks = [FeedbackTick.from_message(m) for m in log.messages.get(FEEDBACK_TOPIC, [])]
         if not ticks:
             raise IncompleteLogError(f"{staging / 'data.mcap'}: no feedback tick was logged")
-        a, b = cert.model.discretise(cert.tau)
-        names = ("x", "x_ref", "u", "u_ref", "x_ref_next")
-        axis_logs = {axis: dict(zip(names, axis_arrays(ticks, axis, a, b), strict=True))
-                     for axis in AXES}
+        error = KILLED + (f"; damaged records skipped: {'; '.join(log.damaged)}"
+                          if log.damaged else "")
         status = {"status": "killed", "ticks": len(ticks), "n_ticks": sc.n_ticks,
-                  "fell": False, "error": KILLED, "signal": "", "t": len(ticks) * sc.tau}
+                  "fell": False, "error": error, "signal": "",
+                  "t": (ticks[-1].tick + 1) * sc.tau}
         reindex(staging / "data.mcap", status)
-        summary = write_summary(staging, SimpleNamespace(cert=cert), axis_logs, {
-            "status": "killed", "ticks": len(ticks), "error": KILLED, "recovered": True})
+        summary = write_summary(staging, SimpleNamespace(cert=cert), {}, {
+            "status": "killed", "ticks": len(ticks), "error": error, "recovered": True,
+            "damaged": log.damaged}, checked=check_ticks(cert, ticks))
         if sc.record.rerun:
-            write_rrd(staging)
+            summary = amend_summary(staging, summary, recording=build_recording(staging))
         return summary, move_into_place(staging, out)
+
+
+def _recording_failed(out: Path) -> bool:
+    """A finished run whose summary says its recording failed to build."""
+    try:
+        summary = json.loads((out / "summary.json").read_text())
+    except (OSError, ValueError):
+        return False
+    return isinstance(summary, dict) and summary.get("recording", {}).get("status") == "failed"

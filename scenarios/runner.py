@@ -5,7 +5,9 @@ then streams ``data.mcap`` while it runs (its header: the same scenario, its has
 versions and the certificate), ends it with a ``/status`` message and ``summary.json``, then
 builds ``recording.rrd``. It is written in ``<out>.incomplete`` and renamed into place when it
 ends (:mod:`scenarios.runlog.rundir`); a run that raises inside its loop, or is interrupted,
-ends all the same, with the log of everything up to there and its status.
+ends all the same, with the log of everything up to there and its status. A recording that
+fails to build costs nothing else: the run is moved into place, its summary says
+``"recording": {"status": "failed", "error": ...}`` and no partial recording.rrd is left.
 """
 
 from __future__ import annotations
@@ -26,14 +28,15 @@ from controller.models import CoMModel, Gains, closed_loop, jury_violations
 from controller.optimal import optimal_gains
 from controller.uncertainty import SourceBounds
 from scenarios import schema
+from scenarios.between_bounds import between_record
 from scenarios.budgets import WBCBudget, budget_for
 from scenarios.envelope import judge, refuse_outside
 from scenarios.interrupt import StopRequest
 from scenarios.progress import Progress
 from scenarios.runlog.mcap import STATUS_TOPIC, McapLog
-from scenarios.runlog.rerun import write_rrd
+from scenarios.runlog.rerun import build_recording
 from scenarios.runlog.rundir import RunDir
-from scenarios.runlog.summary import write_summary
+from scenarios.runlog.summary import amend_summary, write_summary
 from scenarios.runlog.ticks import FEEDBACK_TOPIC, AxisTick, FeedbackTick, Injection
 from scenarios.sim.context import RunContext
 from scenarios.sim.injection import inject
@@ -207,7 +210,12 @@ def run_linear(ctx: RunContext, out: Path, mcap: McapLog, progress: Progress,
             mcap.write(FEEDBACK_TOPIC, i * ctx.tau,
                        _linear_tick(ctx, i, axis_logs).to_message(), raw=True)
             done = i + 1
-            progress.update((i + 1) * ctx.tau)
+            # on disk before it is reported, so a kill keeps every tick the bar showed; every
+            # 0.1 s simulated, not every tick as on MuJoCo: this loop only writes (the plant
+            # was solved above), ~15000 ticks/s, and a chunk per tick cost 10x its time
+            if progress.due(done * ctx.tau):
+                mcap.sync()
+            progress.update(done * ctx.tau)
     except Exception as exc:  # recorded in the summary; the log is kept up to here
         error = f"{type(exc).__name__}: {exc}"
     if done < ctx.n_ticks:  # the summary covers the ticks logged, no more
@@ -243,7 +251,8 @@ def _sweep_into(scenario: Scenario, ctxs: list[RunContext], rd: RunDir, quiet: b
                      "error": summary.get("error", ""),
                      "assumption_violations": summary["assumption_violations"],
                      "variables": summary["variables"], "gains": summary["gains"],
-                     "u_peak": summary["u_peak"], "timing": summary["timing"]})
+                     "u_peak": summary["u_peak"], "timing": summary["timing"]}
+                    | ({"recording": summary["recording"]} if "recording" in summary else {}))
         if summary["status"] != "complete":
             break
     statuses = [r["status"] for r in rows]
@@ -283,11 +292,13 @@ def _write_header(mcap: McapLog, ctx: RunContext, toml_text: str) -> None:
 
 
 def certificate_record(ctx: RunContext) -> dict:
-    """The /certificate message of a run: every number its bounds were made of."""
+    """The /certificate message of a run: every number its bounds were made of, and the bounds
+    over a whole period the 1 ms check uses (``between``: None where it does not apply)."""
     return {"u_peak": ctx.cert.u_peak, "bounds": ctx.cert.bounds, "k": ctx.cert.gains.k,
             "lam": ctx.cert.gains.lam, "w_perp_peak": ctx.cert.w_perp_peak,
             "extra_u_peak": ctx.sources.extra_u_peak, "tau": ctx.tau,
-            "model": ctx.model.model, "omega": ctx.model.omega, "gamma": ctx.model.gamma}
+            "model": ctx.model.model, "omega": ctx.model.omega, "gamma": ctx.model.gamma,
+            "between": between_record(resolved_scenario(ctx), ctx.cert)}
 
 
 def _run_into(ctx: RunContext, out: Path, quiet: bool, stop: StopRequest,
@@ -316,7 +327,7 @@ def _run_into(ctx: RunContext, out: Path, quiet: bool, stop: StopRequest,
         progress.close()
         mcap.close()
     if ctx.scenario.record.rerun:
-        write_rrd(out)
+        summary = amend_summary(out, summary, recording=build_recording(out))
     return summary
 
 

@@ -1,14 +1,16 @@
 """Run outputs: MCAP (machine-readable, re-checkable) and Rerun (for people).
 
 MCAP: JSON messages with a JSON schema per topic (:mod:`scenarios.runlog.schemas`), written in
-small chunks with an index, so a run that dies leaves a file readable up to its last complete
-chunk (:func:`read_mcap` then reports the truncation instead of failing). Body poses use
-Foxglove's ``foxglove.FrameTransform`` layout.
+chunks with an index. The plants end the chunk and hand the file to the OS (:meth:`McapLog.sync`)
+at every feedback tick on MuJoCo, every 0.1 s simulated on the exact linear plant, and always
+before a tick's progress is reported, so a run killed at any instant leaves readable every tick
+it had reported; the readers (:mod:`scenarios.runlog.mcapscan`) read a file cut short up to its
+cut and step over a damaged chunk, reporting both instead of failing. Body poses use Foxglove's
+``foxglove.FrameTransform`` layout.
 """
 
 from __future__ import annotations
 
-import contextlib
 import json
 import math
 import os
@@ -18,11 +20,22 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from mcap.records import Channel, DataEnd, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader
+from mcap.records import Channel, Message, Metadata, Schema
 from mcap.writer import CompressionType, Writer
 
+from scenarios.runlog.mcapscan import ScanReport, scan
 from scenarios.runlog.schemas import schema_for
+
+CHUNK_SIZE = 256 * 1024  # bytes: the most a chunk holds between two syncs
+
+
+def _writer(f) -> Writer:
+    # data-section CRC on: the DataEnd record then covers the bytes no chunk CRC does (chunk
+    # headers, message indexes), so the reader can tell their damage too
+    writer = Writer(f, chunk_size=CHUNK_SIZE, compression=CompressionType.ZSTD,
+                    enable_data_crcs=True)
+    writer.start(profile="", library="boundwalk")
+    return writer
 
 
 def jsonable(value: Any, finite: bool = False) -> Any:
@@ -46,10 +59,9 @@ def jsonable(value: Any, finite: bool = False) -> Any:
 class McapLog:
     """Append-only MCAP log of JSON messages, one channel per topic."""
 
-    def __init__(self, path: Path, chunk_size: int = 256 * 1024):
+    def __init__(self, path: Path):
         self._file = open(path, "wb")  # noqa: SIM115 - closed in close()
-        self._writer = Writer(self._file, chunk_size=chunk_size, compression=CompressionType.ZSTD)
-        self._writer.start(profile="", library="boundwalk")
+        self._writer = _writer(self._file)
         self._channels: dict[str, int] = {}
         self._closed = False
 
@@ -94,6 +106,13 @@ class McapLog:
         """A metadata record ``name`` (string -> string), e.g. the scenario the run used."""
         self._writer.add_metadata(name, data)
 
+    def sync(self) -> None:
+        """End the chunk in progress and hand everything to the OS (no fsync: it survives the
+        process, SIGKILL included, not a power loss). The plants call it at feedback ticks,
+        before they report the tick's progress: what a run has shown is on disk. A zstd chunk
+        per call is what it costs (the mcap package's public ``Writer.flush``)."""
+        self._writer.flush()
+
     def close(self) -> None:
         if not self._closed:
             self._writer.finish()
@@ -106,44 +125,57 @@ class McapContents:
     """What a sequential read of an MCAP file found.
 
     ``messages``: topic -> decoded JSON messages in log order; ``metadata``: name -> record;
-    ``note``: ``""``, or where the data ended (a run that died); ``data_complete``: the data
-    section's end was reached (every message is there, whatever follows is index only).
+    ``note``: ``""``, or what was lost (where the data ended: a run that died; the damaged
+    records stepped over); ``data_complete``: the data section's end was reached (every intact
+    message is there, whatever follows is index only); ``damaged``: one entry per damaged
+    record (:class:`~scenarios.runlog.mcapscan.ScanReport`); ``index``: ``""`` or what is wrong
+    with the summary section (no message lost, indexed readers need it rebuilt).
     """
 
     messages: dict[str, list[dict]] = field(default_factory=dict)
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
     note: str = ""
     data_complete: bool = False
+    damaged: list[str] = field(default_factory=list)
+    index: str = ""
+
+
+def loss_note(report: ScanReport, count: int) -> str:
+    """One line of what a read lost: ``""`` for none."""
+    parts = []
+    if report.damaged:
+        parts.append(f"damaged: {'; '.join(report.damaged)}")
+    if report.cut and not report.data_complete:
+        parts.append(f"truncated after {count} messages: {report.cut}")
+    return ", ".join(parts)
 
 
 def read_contents(path: Path, topics: list[str] | None = None) -> McapContents:
     """Every message (of ``topics``, or all) and every metadata record of an MCAP file.
 
-    Reads record by record, so a file cut short yields everything before the cut; a cut after
-    the data section (inside the summary or footer: only the index is lost) is no loss at all.
+    Reads record by record (:func:`~scenarios.runlog.mcapscan.scan`), so a file cut short
+    yields everything before the cut, a damaged chunk loses its own messages only, and a cut or
+    damage after the data section (only the index is lost) loses none.
     """
     out = McapContents(messages=defaultdict(list))
     channels: dict[int, str] = {}
     wanted = None if topics is None else set(topics)
     count = 0
+    report = ScanReport()
     with open(path, "rb") as f:
-        try:
-            for record in StreamReader(f, validate_crcs=True).records:
-                if isinstance(record, Message):
-                    topic = channels.get(record.channel_id)
-                    if wanted is None or topic in wanted:
-                        out.messages[topic].append(json.loads(record.data))
-                        count += 1
-                elif isinstance(record, Channel):
-                    channels[record.id] = record.topic
-                elif isinstance(record, Metadata):
-                    out.metadata[record.name] = dict(record.metadata)
-                elif isinstance(record, DataEnd):
-                    out.data_complete = True
-        except Exception as exc:  # any damage ends the read; what came before it stands
-            if not out.data_complete:
-                out.note = f"truncated after {count} messages ({type(exc).__name__})"
+        for record in scan(f, report):
+            if isinstance(record, Message):
+                topic = channels.get(record.channel_id)
+                if wanted is None or topic in wanted:
+                    out.messages[topic].append(json.loads(record.data))
+                    count += 1
+            elif isinstance(record, Channel):
+                channels[record.id] = record.topic
+            elif isinstance(record, Metadata):
+                out.metadata[record.name] = dict(record.metadata)
     out.messages = dict(out.messages)
+    out.data_complete, out.damaged, out.index = report.data_complete, report.damaged, report.index
+    out.note = loss_note(report, count)
     return out
 
 
@@ -157,34 +189,31 @@ def read_mcap(path: Path, topics: list[str] | None = None) -> tuple[dict[str, li
 STATUS_TOPIC = "/status"  # the run's last message: how it ended (complete, interrupted, ...)
 
 
-def reindex(path: Path, status: dict[str, Any] | None = None) -> int:
+def reindex(path: Path, status: dict[str, Any] | None = None) -> tuple[int, ScanReport]:
     """Rewrite ``path`` with a complete summary and index from what a sequential read finds
-    (a killed run's file has neither), ``status`` appended on :data:`STATUS_TOPIC`; return the
-    messages kept. Written beside and renamed, so a failure leaves the original."""
+    (a killed run's file has neither; a damaged chunk's messages are lost, the intact ones
+    after it kept), ``status`` appended on :data:`STATUS_TOPIC`; return the messages kept and
+    what the read lost. Written beside and renamed, so a failure leaves the original."""
     tmp = path.with_name(path.name + ".reindex")
     kept = 0
+    report = ScanReport()
     with open(path, "rb") as src, open(tmp, "wb") as dst:
-        writer = Writer(dst, chunk_size=256 * 1024, compression=CompressionType.ZSTD)
-        writer.start(profile="", library="boundwalk")
+        writer = _writer(dst)
         schemas: dict[int, int] = {}
         channels: dict[int, int] = {}
-        # any damage ends the read (the cut of a killed run): what came before it is kept
-        with contextlib.suppress(Exception):
-            for rec in StreamReader(src, validate_crcs=True).records:
-                if isinstance(rec, Schema):
-                    schemas[rec.id] = writer.register_schema(rec.name, rec.encoding, rec.data)
-                elif isinstance(rec, Channel):
-                    channels[rec.id] = writer.register_channel(
-                        rec.topic, rec.message_encoding, schemas.get(rec.schema_id, 0),
-                        dict(rec.metadata))
-                elif isinstance(rec, Message) and rec.channel_id in channels:
-                    writer.add_message(channels[rec.channel_id], rec.log_time, rec.data,
-                                       rec.publish_time, rec.sequence)
-                    kept += 1
-                elif isinstance(rec, Metadata):
-                    writer.add_metadata(rec.name, dict(rec.metadata))
-                elif isinstance(rec, DataEnd):
-                    break
+        for rec in scan(src, report):
+            if isinstance(rec, Schema):
+                schemas[rec.id] = writer.register_schema(rec.name, rec.encoding, rec.data)
+            elif isinstance(rec, Channel):
+                channels[rec.id] = writer.register_channel(
+                    rec.topic, rec.message_encoding, schemas.get(rec.schema_id, 0),
+                    dict(rec.metadata))
+            elif isinstance(rec, Message) and rec.channel_id in channels:
+                writer.add_message(channels[rec.channel_id], rec.log_time, rec.data,
+                                   rec.publish_time, rec.sequence)
+                kept += 1
+            elif isinstance(rec, Metadata):
+                writer.add_metadata(rec.name, dict(rec.metadata))
         if status is not None:
             sid = writer.register_schema("boundwalk.status", "jsonschema",
                                          json.dumps(schema_for(STATUS_TOPIC)).encode())
@@ -193,4 +222,4 @@ def reindex(path: Path, status: dict[str, Any] | None = None) -> int:
             writer.add_message(ch, ns, json.dumps(jsonable(status)).encode(), ns)
         writer.finish()
     os.replace(tmp, path)
-    return kept
+    return kept, report

@@ -44,7 +44,7 @@ from scenarios.runlog.series import (
 from scenarios.runlog.ticks import FEEDBACK_TOPIC, FeedbackTick
 from scenarios.spec import AXES, Scenario
 
-__all__ = ["APPLICATION", "TIMELINE", "log_run", "write_rrd"]
+__all__ = ["APPLICATION", "TIMELINE", "build_recording", "log_run", "write_rrd"]
 
 TIMELINE = "sim_time"
 APPLICATION = "boundwalk"  # every run's recording: several open as one application's recordings
@@ -295,7 +295,24 @@ def write_rrd(run_dir: Path) -> Path:
     # named after the run, not the staging directory it is built in
     rec = rr.RecordingStream(APPLICATION, recording_id=final_dir(run_dir).name)
     rec.save(str(out))
-    log_run(rec, run_dir)
-    rec.flush()
-    rec.disconnect()
+    try:
+        log_run(rec, run_dir)
+    finally:  # on a failure too: the file sink is closed before anyone removes its file
+        rec.flush()
+        rec.disconnect()
     return out
+
+
+def build_recording(run_dir: Path) -> dict[str, str]:
+    """Write the recording of ``run_dir``; what the summary says of it: ``{"status":
+    "written"}``, or ``{"status": "failed", "error": ...}`` with no partial recording.rrd left.
+
+    Any exception is caught (and named): the recording is derived from data.mcap, so its failure
+    must not cost the run, whose log and verdict are complete without it.
+    """
+    try:
+        write_rrd(run_dir)
+    except Exception as exc:
+        (run_dir / "recording.rrd").unlink(missing_ok=True)
+        return {"status": "failed", "error": f"{type(exc).__name__}: {' '.join(str(exc).split())}"}
+    return {"status": "written"}

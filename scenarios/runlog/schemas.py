@@ -49,6 +49,15 @@ _AXIS = _obj("one horizontal axis of one feedback tick", {
 
 _PER_STEP = "one entry per 1 ms step of the period"
 
+_BETWEEN = _obj("the bounds over a whole period of the 1 ms check (controller.intersample, "
+                "scenarios.between); null where it does not apply (linear plant, pdxp)", {
+    "deviation": _num("allowed departure of the realised cCoP from the held input [m]"),
+    "impulse": _num("allowed integral of that departure over a period [m s] (0: not used)"),
+    "rtol": _num("relative accuracy of each supremum over a period"),
+    "bounds": {"type": "object", "description": "bound over a period per variable (c [m], "
+               "cdot [m/s], xi, pc [m])", "additionalProperties": {"type": "number"}},
+}) | {"type": ["object", "null"]}
+
 SCHEMAS: dict[str, dict[str, Any]] = {
     "/feedback": _obj("one feedback tick, both axes", {
         "tick": {"type": "integer", "description": "feedback tick i"},
@@ -107,7 +116,8 @@ SCHEMAS: dict[str, dict[str, Any]] = {
         "tau": _num("feedback period [s]"),
         "model": {"type": "string", "description": "CoM model: pcc, px or pdxp"},
         "omega": _num("natural frequency [1/s]"),
-        "gamma": {"type": ["number", "null"], "description": "CoP lag (pdxp) [1/s]"}}),
+        "gamma": {"type": ["number", "null"], "description": "CoP lag (pdxp) [1/s]"},
+        "between": _BETWEEN}),
     "/robot_description": _obj("the URDF the models were built from (std_msgs/String's "
                                "layout, what Foxglove's 3D panel reads; frame ids of /tf are "
                                "its link names)", {

@@ -15,17 +15,22 @@ from typing import Any
 from controller.certificate import axis_variables, check_axis
 
 
-def write_summary(out: Path, ctx, axis_logs: dict, extra: dict[str, Any]) -> dict:
-    """Check every axis, write summary.json, return it."""
+def write_summary(out: Path, ctx, axis_logs: dict, extra: dict[str, Any],
+                  checked: tuple[dict, int] | None = None) -> dict:
+    """Check every axis, write summary.json, return it. ``checked``: the variables table and
+    the assumption violations already computed (a recovered log's, checked run by run of
+    consecutive ticks), instead of ``axis_logs``."""
     variables: dict[str, dict[str, float]] = {}
     assumption = 0
-    for axis, log in axis_logs.items():
+    for axis, log in axis_logs.items() if checked is None else ():
         if len(log["u"]) == 0:  # the run ended before its first period closed
             continue
         chk = check_axis(ctx.cert, log["x"], log["x_ref"], log["u"], log["u_ref"],
                          log.get("x_ref_next"))
         assumption += chk.assumption_violations
         variables.update(axis_variables(chk, axis))
+    if checked is not None:
+        variables, assumption = checked
     bound_violations = sum(v["violations"] for v in variables.values())
     summary = {
         # an interrupted or crashed run certifies nothing beyond its ticks: never "passed"
@@ -47,5 +52,14 @@ def write_summary(out: Path, ctx, axis_logs: dict, extra: dict[str, Any]) -> dic
     if getattr(ctx, "envelope", None) is not None:
         summary["envelope"] = ctx.envelope
     summary.update(extra)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
+    return summary
+
+
+def amend_summary(out: Path, summary: dict, **changes: Any) -> dict:
+    """``summary`` with ``changes``, written again as ``out/summary.json`` (e.g. what became of
+    the recording, known only once the summary is written: the recording is built from the
+    closed log)."""
+    summary = {**summary, **changes}
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
     return summary

@@ -158,6 +158,8 @@ class _Stats:
         self.interrupted = False
         self.wall = wall  # the loop's start, the progress bar's too (the same factor)
         self.sim_time = 0.0
+        self.sync_us = 0.0  # ending the chunk and flushing the file, at every tick
+        self.syncs = 0
 
     def record(self, k: int, wbc_us: float, tick_us: float, mj_us: float, log_us: float,
                cop_err: float) -> None:
@@ -192,6 +194,7 @@ class _Stats:
                        "wbc_solves": sim.wbc.counts(),
                        "mujoco_step_us_median": float(np.median(self.column("mj_us"))),
                        "logging_us_mean": float(np.mean(self.column("log_us"))),
+                       "log_sync_us_mean": self.sync_us / max(self.syncs, 1),
                        "wall_s": wall,
                        "share": _shares(self, wall)},
         }
@@ -210,7 +213,8 @@ def _at_rest(sim: MujocoRun) -> dict:
 def _shares(stats: _Stats, wall: float) -> dict[str, float]:
     """Fraction of the loop's wall time spent in each part."""
     parts = {"wbc": stats.column("tick_us").sum(), "mujoco": stats.column("mj_us").sum(),
-             "mpc": sum(stats.mpc_us), "logging": stats.column("log_us").sum()}
+             "mpc": sum(stats.mpc_us),
+             "logging": stats.column("log_us").sum() + stats.sync_us}
     total = max(wall * 1e6, 1e-9)
     out = {k: v / total for k, v in parts.items()}
     out["other"] = max(0.0, 1.0 - sum(out.values()))
@@ -277,6 +281,11 @@ def _steps(sim: MujocoRun, stats: _Stats, wbc_log: WbcLog, n_steps: int, stop_at
             _close_tick(sim, i)
             if i == ctx.n_ticks:
                 break
+            t_sync = time.perf_counter()
+            sim.mcap.sync()  # every closed tick on disk before it is reported (a kill keeps it)
+            stats.sync_us += 1e6 * (time.perf_counter() - t_sync)
+            stats.syncs += 1
+            sim.progress.update(t)
             if sim.stop is not None and sim.stop.requested:  # a tick boundary: all logged
                 stats.interrupted = True
                 break
@@ -310,7 +319,6 @@ def _steps(sim: MujocoRun, stats: _Stats, wbc_log: WbcLog, n_steps: int, stop_at
             _log_contact(sim, stats.sim_time)
         stats.record(k, out.qp_solve_us, 1e6 * (t1 - t0), 1e6 * (t2 - t1),
                      1e6 * (time.perf_counter() - t3), cop_err)
-        sim.progress.update(stats.sim_time)
         if (k + 1) % FALL_CHECK_EVERY == 0 and sim.fell():
             stats.fell = True
             break

@@ -70,7 +70,7 @@ def test_check_fails_a_run_whose_1ms_states_break_their_bound(tmp_path, monkeypa
     broken = BetweenResult({"c_x": {"max_error": 2.0, "bound": 1.0, "sampled_bound": 1.0,
                                     "utilisation": 2.0, "violations": 3}}, 1, 0.0, 300, 0.0,
                            1e-4, 2e-4)
-    monkeypatch.setattr(scenarios.between, "write_between", lambda run_dir: broken)
+    monkeypatch.setattr(scenarios.between, "check_between", lambda run_dir: broken)
     capsys.readouterr()
     assert cli(["check", str(out)]) == 1
     printed = capsys.readouterr().out

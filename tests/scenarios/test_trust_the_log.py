@@ -334,14 +334,16 @@ def test_a_file_cut_inside_its_summary_section_reads_whole(done, tmp_path):
     for cut in range(summary_start, len(data), 37):  # every part of the summary and footer
         p.write_bytes(data[:cut])
         assert read_mcap(p) == (full.messages, ""), cut
-    # a cut inside the data section: every complete chunk before it, with a note (this run's
-    # 200 ticks are one chunk: cut in its end record, all of them; in the chunk, none)
+    # a cut inside the data section: every complete chunk before it, with a note (a chunk per
+    # tick: cut in the end record, all of them; half way, the ticks of the first half)
     p.write_bytes(data[: summary_start - 3])
     msgs, note = read_mcap(p)
     assert note.startswith("truncated after 202 messages") and len(msgs["/feedback"]) == 200
     p.write_bytes(data[: summary_start // 2])
     msgs, note = read_mcap(p)
-    assert note.startswith("truncated after") and "/feedback" not in msgs
+    n = len(msgs["/feedback"])
+    assert note.startswith(f"truncated after {n + 1} messages") and 50 < n < 150
+    assert msgs["/feedback"] == full.messages["/feedback"][:n]
 
 
 def test_a_set_up_failure_leaves_no_directory(tmp_path, monkeypatch, capsys):
@@ -392,21 +394,6 @@ def test_an_edited_summary_changes_no_verdict(done, tmp_path, capsys):
     assert cli(["check", str(bad)]) == 1  # the verdict comes from the log, never the summary
     (bad / "summary.json").unlink()
     assert cli(["check", str(bad)]) == 1
-
-
-def test_a_flipped_byte_in_the_data_is_a_cut_never_a_pass(tmp_path, capsys):
-    out = tmp_path / "flip"
-    runner.run(lip(20.0, **{"record.rerun": False}), out, quiet=True)
-    data = bytearray((out / "data.mcap").read_bytes())
-    summary_start = int.from_bytes(data[-28:-20], "little")
-    where = summary_start // 2  # inside a compressed chunk of /feedback ticks
-    data[where] ^= 0xFF
-    (out / "data.mcap").write_bytes(bytes(data))
-    log = read_contents(out / "data.mcap", ["/feedback"])
-    assert log.note.startswith("truncated after") and 0 < len(log.messages["/feedback"]) < 2000
-    capsys.readouterr()
-    assert cli(["check", str(out)]) == 2
-    assert "truncated after" in capsys.readouterr().err
 
 
 def test_every_message_of_a_linear_run_has_a_real_schema(done):
