@@ -11,6 +11,7 @@ import argparse
 import json
 import os
 import sys
+import traceback
 
 import numpy as np
 
@@ -197,6 +198,12 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:  # outside a run's loop (which stops at a tick by itself)
         print("boundwalk: interrupted", file=sys.stderr)
         return exits.INTERRUPTED
+    except Exception as exc:  # a bug: its traceback helps, but never exit 1 ("the controller
+        # failed", Python's code for an uncaught exception), which CI would read as a verdict
+        traceback.print_exc()
+        print(f"boundwalk: internal error ({type(exc).__name__}: {_one_line(exc)}); this is a "
+              "bug, the traceback above says where", file=sys.stderr)
+        return exits.BAD_INPUT
 
 
 def _one_line(exc: BaseException) -> str:

@@ -162,17 +162,27 @@ def read_contents(path: Path, topics: list[str] | None = None) -> McapContents:
     wanted = None if topics is None else set(topics)
     count = 0
     report = ScanReport()
+    orphans: dict[int, list[Message]] = defaultdict(list)  # their channel record was lost
     with open(path, "rb") as f:
         for record in scan(f, report):
             if isinstance(record, Message):
                 topic = channels.get(record.channel_id)
-                if wanted is None or topic in wanted:
+                if topic is None:
+                    orphans[record.channel_id].append(record)
+                elif wanted is None or topic in wanted:
                     out.messages[topic].append(json.loads(record.data))
                     count += 1
             elif isinstance(record, Channel):
                 channels[record.id] = record.topic
             elif isinstance(record, Metadata):
                 out.metadata[record.name] = dict(record.metadata)
+    for channel_id, records in orphans.items():  # named by the index's copy of their channel
+        channel = report.channels.get(channel_id)
+        if channel is None:
+            report.orphans(len(records), channel_id)
+        elif wanted is None or channel.topic in wanted:
+            out.messages[channel.topic].extend(json.loads(r.data) for r in records)
+            count += len(records)
     out.messages = dict(out.messages)
     out.data_complete, out.damaged, out.index = report.data_complete, report.damaged, report.index
     out.note = loss_note(report, count)
@@ -201,19 +211,39 @@ def reindex(path: Path, status: dict[str, Any] | None = None) -> tuple[int, Scan
         writer = _writer(dst)
         schemas: dict[int, int] = {}
         channels: dict[int, int] = {}
-        for rec in scan(src, report):
+
+        def register(rec: Schema | Channel) -> None:
             if isinstance(rec, Schema):
                 schemas[rec.id] = writer.register_schema(rec.name, rec.encoding, rec.data)
-            elif isinstance(rec, Channel):
+            else:
                 channels[rec.id] = writer.register_channel(
                     rec.topic, rec.message_encoding, schemas.get(rec.schema_id, 0),
                     dict(rec.metadata))
+
+        orphans: dict[int, list[Message]] = defaultdict(list)  # their channel record was lost
+        for rec in scan(src, report):
+            if isinstance(rec, Schema | Channel):
+                register(rec)
             elif isinstance(rec, Message) and rec.channel_id in channels:
                 writer.add_message(channels[rec.channel_id], rec.log_time, rec.data,
                                    rec.publish_time, rec.sequence)
                 kept += 1
+            elif isinstance(rec, Message):
+                orphans[rec.channel_id].append(rec)
             elif isinstance(rec, Metadata):
                 writer.add_metadata(rec.name, dict(rec.metadata))
+        for channel_id, records in orphans.items():  # the index's copy of their channel
+            channel = report.channels.get(channel_id)
+            if channel is None:
+                report.orphans(len(records), channel_id)
+                continue
+            if channel.schema_id not in schemas and channel.schema_id in report.schemas:
+                register(report.schemas[channel.schema_id])
+            register(channel)
+            for r in records:
+                writer.add_message(channels[channel_id], r.log_time, r.data, r.publish_time,
+                                   r.sequence)
+            kept += len(records)
         if status is not None:
             sid = writer.register_schema("boundwalk.status", "jsonschema",
                                          json.dumps(schema_for(STATUS_TOPIC)).encode())

@@ -16,6 +16,7 @@ no message is lost there, but indexed readers depend on it).
 
 from __future__ import annotations
 
+import contextlib
 import io
 import os
 import struct
@@ -26,7 +27,7 @@ from typing import BinaryIO
 
 from mcap.exceptions import EndOfFile
 from mcap.opcode import Opcode
-from mcap.records import McapRecord
+from mcap.records import Channel, McapRecord, Schema
 from mcap.stream_reader import StreamReader
 
 __all__ = ["MAGIC", "ScanReport", "scan"]
@@ -56,6 +57,15 @@ class ScanReport:
     cut: str = ""
     data_complete: bool = False
     index: str = ""
+    # the summary's copies of the schemas and channels (an intact index only): what names the
+    # messages of a channel whose own record was in a damaged chunk
+    schemas: dict[int, Schema] = field(default_factory=dict)
+    channels: dict[int, Channel] = field(default_factory=dict)
+
+    def orphans(self, n: int, channel_id: int) -> None:
+        """Record ``n`` messages lost with their channel's record (none left to name them)."""
+        self.damaged.append(f"{n} messages of channel {channel_id} unreadable (its channel "
+                            "record was in a damaged chunk, and no intact index repeats it)")
 
 
 def _name(opcode: int) -> str:
@@ -117,7 +127,7 @@ def scan(f: BinaryIO, report: ScanReport) -> Iterator[McapRecord]:
                     f"data section CRC mismatch (damage in bytes no chunk CRC covers: a chunk's "
                     f"header or a message index, before byte {offset})")
             report.data_complete = True
-            report.index = _check_index(f, offset + _FRAME + length, size)
+            report.index = _check_index(f, offset + _FRAME + length, size, report)
             return
         crc = zlib.crc32(body, zlib.crc32(head, crc))
         if opcode not in _SKIPPED:
@@ -132,9 +142,10 @@ def scan(f: BinaryIO, report: ScanReport) -> Iterator[McapRecord]:
         offset += _FRAME + length
 
 
-def _check_index(f: BinaryIO, summary_start: int, size: int) -> str:
+def _check_index(f: BinaryIO, summary_start: int, size: int, report: ScanReport) -> str:
     """``""`` if the summary section and footer that follow the data section are whole (the
-    footer where it must be, its summary start and CRC right), else what is wrong."""
+    footer where it must be, its summary start and CRC right), else what is wrong; a whole
+    one's schemas and channels go into ``report``."""
     rest = f.read()
     if len(rest) < _FOOTER + len(MAGIC):
         return f"its summary section (the index) is cut (the file ends at byte {size})"
@@ -148,4 +159,11 @@ def _check_index(f: BinaryIO, summary_start: int, size: int) -> str:
         return f"its footer is damaged (summary start {start}, the data ends at {summary_start})"
     if summary_crc and zlib.crc32(rest[: -len(MAGIC) - 4]) != summary_crc:
         return "its summary section (the index) is damaged (CRC mismatch)"
+    stream = io.BytesIO(rest[: -len(MAGIC) - _FOOTER] if start else b"")
+    with contextlib.suppress(EndOfFile):  # the summary's end: no footer in this slice
+        for rec in StreamReader(stream, skip_magic=True).records:
+            if isinstance(rec, Schema):
+                report.schemas[rec.id] = rec
+            elif isinstance(rec, Channel):
+                report.channels[rec.id] = rec
     return ""

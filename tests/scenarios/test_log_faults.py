@@ -4,17 +4,10 @@ summary. Each asserts the exit code, the message, and that nothing written befor
 lost. The expected messages come from mcap's own indexed reader on the intact file, never from
 the reader under test."""
 
-import io
 import json
-import os
-import random
-import re
 import shutil
 import signal
-import subprocess
 import sys
-import threading
-import time
 from collections import defaultdict
 from pathlib import Path
 from types import SimpleNamespace
@@ -22,6 +15,7 @@ from types import SimpleNamespace
 import pytest
 from mcap.opcode import Opcode
 from mcap.reader import make_reader
+from signals import signal_at_random
 
 import scenarios.runner as runner
 from scenarios import catalog, schema
@@ -29,7 +23,6 @@ from scenarios.cli import main as cli
 from scenarios.runlog.mcap import read_contents, reindex
 from scenarios.runlog.rundir import staging_dir
 
-ROOT = Path(__file__).resolve().parents[2]
 CLI = [sys.executable, "-m", "scenarios.cli"]
 TAU = 0.01  # lip-worst-case's period [s]
 # the small log's records: header, 2 metadata, 6 chunks (the /certificate and ticks 0-9, ticks
@@ -231,40 +224,6 @@ def test_reindex_keeps_every_intact_chunk(small, tmp_path):
 # --- kill -9 ---------------------------------------------------------------------------------
 
 
-PROGRESS = re.compile(r"\| (\d+\.\d+)/(\d+\.\d+) sim s")
-
-
-def kill_at_random(argv: list[str], staging: Path, seed: int, wait: float) -> float:
-    """Start ``argv``, SIGKILL it at a random instant of its loop (after its first progress
-    report, within ``wait`` s); the last simulated time [s] it had reported."""
-    # unbuffered: each read returns what the pipe holds (a buffered read waits for 64 KiB);
-    # tqdm draws every update (it reads TQDM_* defaults from the environment): its 0.1 s
-    # throttle would make the last drawn time lag the run by more than an unsynced chunk holds
-    env = {**os.environ, "TQDM_MININTERVAL": "0", "TQDM_MINITERS": "1"}
-    proc = subprocess.Popen(argv, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            bufsize=0, env=env)
-    err = io.BytesIO()
-
-    def drain() -> None:
-        while chunk := proc.stderr.read(4096):
-            err.write(chunk)
-
-    reader = threading.Thread(target=drain)
-    reader.start()
-    deadline = time.monotonic() + 180
-    while not any(float(m[0]) > 0 for m in PROGRESS.findall(err.getvalue().decode(
-            errors="replace"))):  # the bar is drawn at 0 before the plant is even loaded
-        assert proc.poll() is None, err.getvalue().decode()
-        assert time.monotonic() < deadline
-        time.sleep(0.02)
-    time.sleep(random.Random(seed).uniform(0.0, wait))
-    proc.send_signal(signal.SIGKILL)
-    proc.wait(timeout=60)
-    reader.join(timeout=60)
-    assert staging.is_dir() and not staging.with_name(staging.name[:-11]).exists()
-    return max(float(m[0]) for m in PROGRESS.findall(err.getvalue().decode(errors="replace")))
-
-
 def assert_killed_log_holds(out: Path, reported: float, tau: float, capsys) -> None:
     staging = staging_dir(out)
     log = read_contents(staging / "data.mcap", ["/feedback"])
@@ -286,8 +245,9 @@ def test_sigkill_at_a_random_instant_keeps_every_tick_it_had_reported(tmp_path, 
     path = tmp_path / "lip.toml"
     path.write_text(schema.dumps(lip(600.0, **{"record.rerun": False})))
     out = tmp_path / "killed"
-    reported = kill_at_random([*CLI, "run", str(path), "--out", str(out)], staging_dir(out),
-                              seed, wait=1.0)
+    code, reported = signal_at_random([*CLI, "run", str(path), "--out", str(out)], seed,
+                                      wait=1.0)
+    assert code == -signal.SIGKILL and staging_dir(out).is_dir() and not out.exists()
     assert_killed_log_holds(out, reported, TAU, capsys)
 
 
@@ -296,6 +256,41 @@ def test_sigkill_of_a_mujoco_run_keeps_every_tick_it_had_reported(tmp_path, caps
     path = tmp_path / "stand.toml"
     path.write_text(schema.dumps(sc))
     out = tmp_path / "killed"
-    reported = kill_at_random([*CLI, "run", str(path), "--out", str(out)], staging_dir(out),
-                              seed=5, wait=1.5)
+    code, reported = signal_at_random([*CLI, "run", str(path), "--out", str(out)], seed=5,
+                                      wait=1.5)
+    assert code == -signal.SIGKILL and staging_dir(out).is_dir() and not out.exists()
     assert_killed_log_holds(out, reported, sc.tau, capsys)
+
+
+def test_a_damaged_chunk_holding_channel_records_loses_only_its_own_messages(small, tmp_path):
+    first = _chunk(small, 0)  # the /certificate and /feedback channel records are in it
+    data = bytearray(small.data)
+    data[first[0] + 9 + 60] ^= 0xFF
+    whole = tmp_path / "whole.mcap"
+    whole.write_bytes(bytes(data))
+    log = read_contents(whole)  # the summary repeats the channels: the later ticks are named
+    assert log.messages == kept(small, lost=lambda c: c == first) and len(log.damaged) == 1
+    kept_n, _report = reindex(whole)
+    assert kept_n == 41 and read_contents(whole).messages == log.messages
+    killed = tmp_path / "killed.mcap"  # no summary: nothing names channel 2's messages
+    killed.write_bytes(bytes(data[:small.chunks[-1][1]]))
+    log = read_contents(killed)
+    assert "/feedback" not in log.messages and None not in log.messages
+    assert log.damaged[1].startswith("40 messages of channel 2 unreadable")
+
+
+def test_sync_leaves_every_message_readable_before_the_log_is_closed(tmp_path):
+    """What the durability rests on: mcap's public Writer.flush ends the chunk in progress and
+    flushes the file (fails if a newer mcap changes that)."""
+    from scenarios.runlog.mcap import McapLog
+
+    log = McapLog(tmp_path / "d.mcap")
+    for i in range(5):
+        log.write("/status", 0.1 * i, {"i": i})
+    log.sync()
+    got = read_contents(tmp_path / "d.mcap")
+    assert got.messages == {"/status": [{"i": i} for i in range(5)]}
+    assert got.note.startswith("truncated after 5 messages: cut at byte")
+    log.write("/status", 1.0, {"i": 5})
+    log.close()
+    assert len(read_contents(tmp_path / "d.mcap").messages["/status"]) == 6
