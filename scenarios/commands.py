@@ -158,7 +158,8 @@ def check_log(run_dir: Path) -> int:
         print(f"check: {verdict}")
         if result.index:
             print(f"note: data.mcap: {result.index}; every message was read from its data "
-                  "section, but indexed readers (Foxglove, mcap tools) need the index")
+                  "section, but indexed readers (Foxglove, mcap tools) need the index "
+                  f"(`boundwalk recover {run_dir / name if sweep else run_dir}` rebuilds it)")
         failed = failed or violated or result.fell
     if failed:
         return exits.FAILED

@@ -6,7 +6,8 @@ rewritten with an index and a ``/status`` record ``killed``, summary.json is com
 ticks by the same checks as a run's, the recording rebuilt, and the directory moved to ``<out>``.
 ``boundwalk check`` then still calls it incomplete: recovery restores a log, not a verdict.
 A damaged chunk loses its own messages only: the intact ones after it are kept, and the summary
-names the damage. A finished run whose recording failed to build gets it built again.
+names the damage. A finished run gets what it may lack made again: its recording if it failed to
+build, its MCAP index if only that was cut or damaged.
 """
 
 from __future__ import annotations
@@ -43,10 +44,11 @@ def recover(path: str | Path, force: bool = False) -> tuple[dict, Path]:
     return its new summary and the run directory."""
     out = final_dir(Path(path))
     staging = staging_dir(out)
-    if not staging.is_dir() and _recording_failed(out):
+    if not staging.is_dir() and (out / "summary.json").is_file():
         with RunLock(out):
-            summary = json.loads((out / "summary.json").read_text())
-            return amend_summary(out, summary, recording=build_recording(out)), out
+            finished = _finish(out)
+        if finished is not None:
+            return finished, out
     if not staging.is_dir():
         raise RunDirError(f"{staging}: no killed run to recover there (a run that ended, even "
                           "interrupted or crashed, needs no recovery)")
@@ -79,10 +81,24 @@ def recover(path: str | Path, force: bool = False) -> tuple[dict, Path]:
         return summary, move_into_place(staging, out)
 
 
-def _recording_failed(out: Path) -> bool:
-    """A finished run whose summary says its recording failed to build."""
+def _finish(out: Path) -> dict | None:
+    """What a finished run may lack, made again: the index of a data.mcap whose summary section
+    was cut or damaged (only if its data section is whole: rewriting it around a damaged chunk
+    would hide the damage from ``check``), a recording that failed to build. Its summary, or
+    None if there was nothing to do."""
     try:
         summary = json.loads((out / "summary.json").read_text())
-    except (OSError, ValueError):
-        return False
-    return isinstance(summary, dict) and summary.get("recording", {}).get("status") == "failed"
+    except ValueError:
+        return None
+    if not isinstance(summary, dict):
+        return None
+    done = None
+    mcap = out / "data.mcap"
+    if mcap.is_file():
+        log = read_contents(mcap, [])
+        if log.index and log.data_complete and not log.damaged:
+            reindex(mcap)
+            done = summary
+    if summary.get("recording", {}).get("status") == "failed":
+        done = amend_summary(out, summary, recording=build_recording(out))
+    return done

@@ -294,3 +294,23 @@ def test_sync_leaves_every_message_readable_before_the_log_is_closed(tmp_path):
     log.write("/status", 1.0, {"i": 5})
     log.close()
     assert len(read_contents(tmp_path / "d.mcap").messages["/status"]) == 6
+
+
+def test_recover_rebuilds_a_cut_index_but_never_rewrites_around_damage(small, tmp_path,
+                                                                       capsys):
+    out = log_dir(small, tmp_path, small.data[:small.data_end + 40])  # cut in the summary
+    shutil.copy(small.out / "summary.json", out)
+    assert cli(["recover", str(out)]) == 0
+    with open(out / "data.mcap", "rb") as f:  # indexed again, every message there
+        reader = make_reader(f)
+        assert sum(reader.get_summary().statistics.channel_message_counts.values()) == 52
+    assert read_contents(out / "data.mcap").index == ""
+    capsys.readouterr()
+    assert cli(["check", str(out)]) == 0 and "note:" not in capsys.readouterr().out
+    data = bytearray(small.data)
+    data[_chunk(small, 2)[0] + 9 + 60] ^= 0xFF
+    damaged = log_dir(small, tmp_path, bytes(data), "damaged")
+    shutil.copy(small.out / "summary.json", damaged)
+    assert cli(["recover", str(damaged)]) == 2  # a clean rewrite would hide the damage
+    assert "no killed run to recover" in capsys.readouterr().err
+    assert (damaged / "data.mcap").read_bytes() == bytes(data)
