@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import subprocess
 import sys
@@ -240,6 +241,18 @@ def _recover(args: argparse.Namespace) -> int:
     return exits.OK
 
 
+def _why_no_recording(run_dir: Path) -> str:
+    """``""``, or what the run's summary says of its recording that failed to build."""
+    try:
+        recording = json.loads((run_dir / "summary.json").read_text()).get("recording", {})
+    except (OSError, ValueError, AttributeError):
+        return ""
+    if recording.get("status") != "failed":
+        return ""
+    return (f" (building it failed: {recording.get('error', '')}; `boundwalk recover {run_dir}` "
+            "builds it again)")
+
+
 def has_display() -> bool:
     """Whether a native window can open: on Linux an X11 or Wayland display must be named
     (without one Rerun fails with a raw windowing error); elsewhere assumed."""
@@ -257,7 +270,8 @@ def web_url(web_port: int, grpc_port: int) -> str:
 def _view(args: argparse.Namespace) -> int:
     rrd = args.run_dir / "recording.rrd"
     if not rrd.exists():
-        print(f"boundwalk: no recording at {rrd}", file=sys.stderr)
+        print(f"boundwalk: no recording at {rrd}{_why_no_recording(args.run_dir)}",
+              file=sys.stderr)
         return exits.BAD_INPUT
     rerun = str(Path(sys.executable).parent / "rerun")
     if not args.web and has_display():

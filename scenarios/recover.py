@@ -49,6 +49,8 @@ def recover(path: str | Path, force: bool = False) -> tuple[dict, Path]:
             finished = _finish(out)
         if finished is not None:
             return finished, out
+    if not staging.is_dir() and not out.exists():
+        raise RunDirError(f"{out}: no such run directory (and no {staging.name} of a killed run)")
     if not staging.is_dir():
         raise RunDirError(f"{staging}: no killed run to recover there (a run that ended, even "
                           "interrupted or crashed, needs no recovery)")

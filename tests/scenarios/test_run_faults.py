@@ -81,6 +81,9 @@ def test_a_recording_that_fails_leaves_the_run_in_place_and_says_so(tmp_path, mo
     assert summary["recording"] == {"status": "failed",
                                     "error": "RuntimeError: injected recording failure"}
     assert cli(["check", str(out)]) == 0  # the log is whole
+    assert cli(["view", str(out)]) == 2
+    assert "(building it failed: RuntimeError: injected recording failure; `boundwalk " \
+           "recover" in capsys.readouterr().err
     monkeypatch.undo()
     capsys.readouterr()
     assert cli(["recover", str(out)]) == 0
@@ -173,7 +176,7 @@ def test_missing_paths_are_one_line_each(linear, tmp_path, capsys):
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and message in err, err
 
-    refused(["recover", str(tmp_path / "none")], "no killed run to recover there")
+    refused(["recover", str(tmp_path / "none")], f"{tmp_path / 'none'}: no such run directory")
     nolog = tmp_path / "nolog"
     nolog.mkdir()
     shutil.copy(linear / "scenario.toml", nolog)
