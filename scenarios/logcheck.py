@@ -48,9 +48,9 @@ class DamagedLogError(BoundwalkError):
 def refuse_damaged(path: Path, log: McapContents) -> None:
     """Raise :class:`DamagedLogError` naming the file and the damage, if any."""
     if log.damaged:
-        raise DamagedLogError(f"{path}: {'; '.join(log.damaged)} (the intact records hold "
-                              f"{sum(len(v) for v in log.messages.values())} of its messages "
-                              "read; a damaged log is checked by no one)")
+        raise DamagedLogError(f"{path}: {'; '.join(log.damaged)} (read around it: "
+                              f"{sum(len(v) for v in log.messages.values())} messages of "
+                              f"{', '.join(CHECKED_TOPICS)}; a damaged log is not checked)")
 
 
 CHECKED_TOPICS = [FEEDBACK_TOPIC, "/certificate", STATUS_TOPIC]
