@@ -122,7 +122,8 @@ def budget_for(scenario: Scenario) -> WBCBudget:
 def envelope_budget(envelope, scenario: Scenario) -> WBCBudget:
     """The budget of the scenario's cell (tau, speed class) of its envelope's calibration
     (``tools.calibrate --envelope``), its margin already applied; a tau the envelope does not
-    certify takes the nearest certified one (the run is uncertified anyway)."""
+    certify, or whose cell is excluded and not calibrated, takes the nearest calibrated one
+    (the run is uncertified anyway)."""
     table = wbc.budget(scenario.robot).get("envelopes", {}).get(envelope.name)
     hint = f"`python -m tools.calibrate --envelope {envelope.path.stem}`"
     if table is None:
@@ -132,8 +133,12 @@ def envelope_budget(envelope, scenario: Scenario) -> WBCBudget:
         raise ScenarioError(f"robot: the WBC budget of envelope {envelope.name!r} was "
                             f"calibrated for another declaration of it (its family, limits or "
                             f"calibration plan changed since); re-measure it with {hint}")
-    tau = min(envelope.taus, key=lambda t: (abs(t - scenario.tau), t))
-    key = envelope.cell(tau, scenario.walk.speed if scenario.walk.enabled else 0.0)
+    speed = scenario.walk.speed if scenario.walk.enabled else 0.0
+    # an uncertified run (a tau outside, or in an excluded cell the calibration skipped) takes
+    # the nearest calibrated tau
+    calibrated = [t for t in envelope.taus if envelope.cell(t, speed) in table["cells"]]
+    tau = min(calibrated or envelope.taus, key=lambda t: (abs(t - scenario.tau), t))
+    key = envelope.cell(tau, speed)
     cell = table["cells"].get(key)
     if cell is None:
         raise ScenarioError(f"tau: no calibrated cell {key!r} in envelope {envelope.name!r}; "

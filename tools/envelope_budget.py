@@ -16,6 +16,11 @@ sample, the fast corners exceeded their zoh budget in 4 of 300 runs): a fresh ru
 the cell exceeds it with probability about ``exceedance`` if the fit holds, and validation on
 another sample says whether it does. The margin (budget / largest measured) is thus set by
 the spread of the per-run maxima, not by a constant.
+
+Within a tau, a faster speed class's budget is never below a slower one's (``_monotone``): the
+faster class's walks also stop, slow down and land slowly, so whatever a slower walk's
+touch-downs reach they can reach too. (Calibrated on 20 runs per cell, G1's fast class came out
+at 3.7 mm, under its slow class's 5.7 mm, and its first validation found 4.6 mm there.)
 """
 
 from __future__ import annotations
@@ -71,6 +76,28 @@ def cell_budgets(envelope: Envelope, rows: list[dict]) -> dict[str, dict]:
             "runs": len(members), "fits": fits,
             "margin": {k: f["budget"] / f["largest"] if f["largest"] > 0 else 1.0
                        for k, f in fits.items()}}
+    return _monotone(envelope, cells)
+
+
+BUDGETS = ("zoh", "impulse", "w_perp", "instantaneous")
+
+
+def _monotone(envelope: Envelope, cells: dict[str, dict]) -> dict[str, dict]:
+    """Raise each cell's budgets to the slower classes' of its tau (the fits kept as they
+    were; ``raised_from`` names the cell a budget now comes from)."""
+    for tau in envelope.taus:
+        floor: dict[str, tuple[float, str]] = {}
+        for top in envelope.speed_classes:
+            key = envelope.cell(tau, top)
+            cell = cells.get(key)
+            if cell is None:
+                continue
+            for name in BUDGETS:
+                if name in floor and floor[name][0] > cell[name]:
+                    cell[name] = floor[name][0]
+                    cell.setdefault("raised_from", {})[name] = floor[name][1]
+                else:
+                    floor[name] = (cell[name], key)
     return cells
 
 

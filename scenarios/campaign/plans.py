@@ -47,8 +47,21 @@ def _draw(key: str, limit: Limit, rng: np.random.Generator, corner: bool, durati
     if key == "walk.steps":
         return int(rng.integers(int(limit.low), int(limit.high), endpoint=True))
     if corner and key not in NOT_MAGNITUDES:
+        if key == "walk.speed" and limit.low < 0 and rng.random() < 0.5:
+            return _tidy(limit.low, key)  # backward walking certified: its fastest is a corner
         return _tidy(limit.high, key)
     return _tidy(float(rng.uniform(limit.low, limit.high)), key)
+
+
+def _class_speed(cell: Limit, speed: Limit, rng: np.random.Generator, corner: bool,
+                 duration: float) -> float:
+    """A walking speed [m/s] of a speed class: its magnitude drawn in the class (``cell``, a
+    range of |walk.speed|), backward for half the runs when the envelope certifies backward
+    walking (``speed.low`` < 0, the magnitude capped at -speed.low)."""
+    magnitude = _draw("walk.speed", cell, rng, corner, duration)
+    if speed.low < 0 and rng.random() < 0.5:
+        return -min(magnitude, -speed.low)
+    return magnitude
 
 
 def _run(envelope: Envelope, rng: np.random.Generator, duration: float, fixed: dict,
@@ -87,20 +100,20 @@ def calibration_campaign(envelope: Envelope, name: str | None = None) -> Campaig
     speed = envelope.certified.get("walk.speed")
     runs = []
     for tau in envelope.taus:
-        low = speed.low if speed is not None else 0.0
+        low = max(speed.low, 0.0) if speed is not None else 0.0  # a class bounds |walk.speed|
         for top in envelope.speed_classes or (None,):
             if envelope.is_excluded(tau, top or 0.0):
                 low = (top or 0.0) + 0.01
                 continue
             if top is not None:
-                cell_limit = Limit(low, min(top, speed.high))
+                cell_limit = Limit(low, min(top, max(speed.high, -speed.low)))
                 low = top + 0.01
             sets = [_run(envelope, rng, duration, {"tau": tau}, i % every == 0)
                     for i in range(int(plan["runs_per_cell"]))]
             for i, params in enumerate(sets):
                 if top is not None:
-                    params["walk.speed"] = _draw("walk.speed", cell_limit, rng,
-                                                 i % every == 0, duration)
+                    params["walk.speed"] = _class_speed(cell_limit, speed, rng, i % every == 0,
+                                                        duration)
             runs += sets
     provisional = float(plan["provisional_wbc_budget"])
     fixed = {"duration": duration, "certificate.wbc_budget": provisional,

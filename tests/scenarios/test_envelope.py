@@ -223,3 +223,54 @@ def test_corner_runs_are_fitted_apart_and_the_larger_budget_kept():
     assert cell["zoh"] == pytest.approx(gumbel_budget(corners, 1e-3)["budget"])
     assert cell["zoh"] >= max(corners)
     assert cell["fits"]["zoh"]["strata"] == [10, 10]
+
+
+def test_backward_walking_is_sampled_in_every_class_by_its_speed_magnitude(tmp_path):
+    """An envelope certifying -0.3..0.3 m/s: each class holds forward and backward walks of its
+    |speed|, its corners at +-top; the validation's corners too."""
+    path = tmp_path / "both.toml"
+    path.write_text(WALKING.read_text().replace('"walk.speed" = {low = 0.0, high = 0.3}',
+                                                '"walk.speed" = {low = -0.3, high = 0.3}'))
+    envelope = load_envelope(path)
+    assert envelope.certified["walk.speed"].low == -0.3
+    speeds: dict[str, list[float]] = {}
+    for run in expand(calibration_campaign(envelope)):
+        sc = run.scenario
+        speeds.setdefault(envelope.cell(sc.tau, sc.walk.speed), []).append(sc.walk.speed)
+    low = 0.0
+    for top in envelope.speed_classes:
+        got = speeds[f"tau=0.02,speed<={top:g}"]
+        assert min(got) < 0 < max(got)  # both directions in the class
+        assert all(low - 1e-9 <= abs(v) <= top + 1e-9 for v in got)
+        assert {top, -top} <= {round(v, 3) for v in got}  # corners both ways
+        low = top + 0.01
+    runs = expand(validation_campaign(envelope, runs=80))
+    assert any(r.scenario.walk.speed == -0.3 for r in runs)
+    assert any(r.scenario.walk.speed == 0.3 for r in runs)
+
+
+def test_a_faster_class_never_gets_a_smaller_budget_than_a_slower_one():
+    """Slow walks with large maxima, fast ones with small: the fast cell takes the slow cell's
+    budgets and says where they come from; a fast cell above the slow one keeps its own."""
+    envelope = load_envelope(WALKING)
+    rng = np.random.default_rng(3)
+
+    def rows(speed, zoh, impulse):
+        return [{"status": "ok", "fell": False, "tau": 0.02, "walk.speed": speed,
+                 "wbc_error_max_m": zoh * (1 + 0.2 * rng.random()),
+                 "between_impulse_max_m_s": impulse * (1 + 0.2 * rng.random()),
+                 "w_perp_max_m": 1e-5 * (1 + 0.2 * rng.random()),
+                 "between_deviation_max_m": 0.02 * (1 + 0.2 * rng.random())} for _ in range(12)]
+
+    cells = cell_budgets(envelope, rows(0.05, 0.004, 1e-4) + rows(0.15, 0.001, 3e-4)
+                         + rows(0.25, 0.002, 2e-4))
+    slow, mid, fast = (cells[f"tau=0.02,speed<={v}"] for v in ("0.1", "0.2", "0.3"))
+    assert mid["zoh"] == slow["zoh"] > mid["fits"]["zoh"]["budget"]
+    assert mid["raised_from"]["zoh"] == "tau=0.02,speed<=0.1"
+    assert mid["impulse"] == mid["fits"]["impulse"]["budget"] > slow["impulse"]
+    assert "impulse" not in mid["raised_from"]
+    assert fast["zoh"] == slow["zoh"] and fast["impulse"] == mid["impulse"]
+    assert fast["raised_from"]["zoh"] == "tau=0.02,speed<=0.1"
+    assert fast["raised_from"]["impulse"] == "tau=0.02,speed<=0.2"
+    for name in ("zoh", "impulse", "w_perp", "instantaneous"):  # monotone, each measure
+        assert slow[name] <= mid[name] <= fast[name]
