@@ -30,7 +30,7 @@ FIXED = ("passed", "fell", "assumption_violations", "bound_violations", "utilisa
          "between_deviation_max_m", "between_deviation_m", "between_impulse_max_m_s",
          "between_impulse_m_s", "w_perp_max_m", "w_perp_peak_m", "envelope_certified",
          "wbc_error_max_m", "wbc_error_t_s", "wbc_budget_m", "wbc_error_ratio", "steps",
-         "cop_margin_min_m", "cop_violations", "cop_gap_max_m",
+         "cop_margin_min_m", "cop_violations", "cop_edge_steps", "cop_gap_max_m",
          "wall_s", "cpu_s", "real_time_factor")
 
 
@@ -156,6 +156,7 @@ def summarise(rows: list[dict], info: dict[str, Any], out: Path, worst: int) -> 
                       "max_ratio_to_budget": _stats([r.get("wbc_error_ratio")
                                                      for r in rows])["max"]},
         "true_cop": {"violations": sum(_count(r, "cop_violations") for r in rows),
+                     "runs_at_edge": sum(_count(r, "cop_edge_steps") > 0 for r in rows),
                      "margin_min_m": min((r["cop_margin_min_m"] for r in rows
                                           if r.get("cop_margin_min_m") is not None
                                           and not math.isnan(r["cop_margin_min_m"])),

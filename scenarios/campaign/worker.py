@@ -135,6 +135,7 @@ def _true_cop(summary: dict) -> dict[str, float]:
     return {"cop_margin_min_m": float(low) if low is not None else
             (-math.inf if tc else math.nan),
             "cop_violations": float(tc.get("violations", math.nan)),
+            "cop_edge_steps": float(tc.get("edge_steps", math.nan)),
             "cop_gap_max_m": float(tc.get("gap_max_m", math.nan))}
 
 

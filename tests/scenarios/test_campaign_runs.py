@@ -168,7 +168,12 @@ def test_a_mujoco_campaign_measures_the_wbc_error_against_its_budget(mj_campaign
         assert row["wbc_error_ratio"] == pytest.approx(row["wbc_error_max_m"]
                                                        / row["wbc_budget_m"])
         assert cli(["check", str(out / "runs" / row["run_id"])]) == (0 if row["passed"] else 1)
+        # the true CoP, standing on both soles: far inside, never at an edge
+        assert row["cop_margin_min_m"] > 0.05 and row["cop_violations"] == 0
+        assert row["cop_edge_steps"] == 0 and 0 <= row["cop_gap_max_m"] < 0.01
     assert (out / "figures" / "wbc_error.png").stat().st_size > 0
+    tc = json.loads((out / "campaign.json").read_text())["true_cop"]
+    assert tc["violations"] == 0 and tc["runs_at_edge"] == 0 and tc["margin_min_m"] > 0.05
 
 
 @pytest.mark.slow
