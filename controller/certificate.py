@@ -34,6 +34,7 @@ from controller.uncertainty import (
     input_error_peak,
     orthogonal_miss,
     u_peak,
+    within_period_miss,
 )
 from controller.walking import Tightening, TighteningError, z_facets
 
@@ -194,9 +195,10 @@ def w_perp_bound(cert: Certificate, budget_m: float) -> float:
 def estimation_box(cert: Certificate, sources: SourceBounds) -> np.ndarray:
     """Half-widths (n,) of the Smith-predicted estimation error x^ = x - x' (3.45).
 
-    x^ = A_delta x^_{-delta} + sum_j piece_j d_{-1-j} - sum_j A(end_j) w_j, each source
+    x^ = A_delta x^_{-delta} + sum_j piece_j d_{-1-j} - sum_j A(end_j) w_j + m, each source
     independent and bounded (w_j: the declared residual orthogonal to B that the predictor misses,
-    ``controller.uncertainty.orthogonal_miss``).
+    ``controller.uncertainty.orthogonal_miss``; m: the realised input's variation within its
+    period over the window, ``controller.uncertainty.within_period_miss``).
     """
     a_delta, pieces = delay_window(cert.model, cert.tau, sources.delay)
     est = sources.est_vector(cert.model)
@@ -205,7 +207,12 @@ def estimation_box(cert: Certificate, sources: SourceBounds) -> np.ndarray:
     box = np.abs(a_delta) @ est + orthogonal_miss(cert.model, cert.tau, sources.delay,
                                                   cert.w_perp_peak)
     d_peak = input_error_peak(cert.model, sources) + sources.extra_u_peak
-    return box + sum((np.abs(p) * d_peak for p in pieces), np.zeros(cert.model.n_states))
+    # the held inputs' errors (d_peak per period), and the realised input's variation within
+    # its period, which the held value does not carry (a touch-down inside the window)
+    within = within_period_miss(cert.model, cert.tau, sources.delay, sources.u_deviation,
+                                sources.u_impulse)
+    return box + within + sum((np.abs(p) * d_peak for p in pieces),
+                              np.zeros(cert.model.n_states))
 
 
 def shrink_polygon(verts: np.ndarray, half_widths: np.ndarray) -> np.ndarray:

@@ -16,6 +16,7 @@ delay window contributes its own term (for delta <= tau this is exactly the B_de
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -36,6 +37,11 @@ class SourceBounds:
             names (``c``, ``cdot`` for pcc; ``xi`` for px; ``xi``, ``pc`` for pdxp).
         delay: sensing-to-actuation delay [s], bridged by the Smith predictor.
         extra_u_peak: any further input error bound, e.g. a measured WBC realisation budget [m].
+        u_deviation: how far the realised input may depart, within a period, from its value
+            held over that period [m] (a WBC's touch-down spikes; 0: it is held exactly).
+        u_impulse: the integral of that departure over a period [m s] (0: not declared; then
+            ``u_deviation`` bounds it pointwise). Only the Smith predictor's miss over the delay
+            window depends on these two (:func:`within_period_miss`).
     """
 
     a_peak: float = 0.0
@@ -44,9 +50,12 @@ class SourceBounds:
     est_peak: dict[str, float] = field(default_factory=dict)
     delay: float = 0.0
     extra_u_peak: float = 0.0
+    u_deviation: float = 0.0
+    u_impulse: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ("a_peak", "n_peak", "ndot_peak", "delay", "extra_u_peak"):
+        for name in ("a_peak", "n_peak", "ndot_peak", "delay", "extra_u_peak", "u_deviation",
+                     "u_impulse"):
             _check_nonneg(name, getattr(self, name))
         for name, value in self.est_peak.items():
             _check_nonneg(f"est_peak.{name}", value)
@@ -84,6 +93,48 @@ def delay_window(model: CoMModel, tau: float, delay: float) -> tuple[np.ndarray,
         pieces.append(a_end @ b_len)
         end = start
     return a_delta, pieces
+
+
+WINDOW_GRID = 1000  # intervals of the delay window for within_period_miss
+
+
+def within_period_miss(model: CoMModel, tau: float, delay: float, deviation: float,
+                       impulse: float) -> np.ndarray:
+    """Half-widths (n,) of the Smith predictor's miss of the realised input's variation within
+    its period, over the delay window [t - delta, t].
+
+    The predictor propagates the held inputs; a departure e(s) from them (bounded pointwise by
+    ``deviation``, its integral over each period by ``impulse``) reaches x(t) as
+    int_0^delta Phi(r) H e(t - r) dr. Impulse form: per component, max_{r <= delta} |Phi(r) H|
+    times ``impulse`` per period the window touches (ceil(delta / tau)); sup form:
+    ``deviation`` int_0^delta |Phi(r) H| dr; the smaller when both are declared. Phi(r) H is
+    dB(r)/dr, evaluated exactly on a grid of WINDOW_GRID intervals; the max over the grid and
+    the integral of |.| from the exact increments of B are raised by the most that can hide
+    inside one interval (a Lipschitz bound, |G| max|Phi H|), so the result is an upper bound.
+    """
+    n = model.n_states
+    if delay <= 0.0 or (deviation <= 0.0 and impulse <= 0.0):
+        return np.zeros(n)
+    g = np.atleast_2d(model.continuous()[0])
+    r = np.linspace(0.0, delay, WINDOW_GRID + 1)
+    mats = [model.discretise(float(x)) for x in r]
+    b = np.array([m[1] for m in mats]).reshape(-1, n)
+    h = np.atleast_1d(model.continuous()[1])
+    phi_h = np.array([m[0] @ h for m in mats]).reshape(-1, n)
+    step = delay / WINDOW_GRID
+    peak = np.abs(phi_h).max(axis=0)
+    # |d/dr Phi H| = |G Phi H| <= |G| peak: what can hide between two grid points
+    lipschitz = np.abs(g).reshape(n, n) @ peak
+    out = []
+    if impulse > 0.0:
+        out.append((peak + lipschitz * step / 2) * impulse * math.ceil(delay / tau - 1e-9))
+    if deviation > 0.0:
+        # |B(r+) - B(r)| is the exact integral of |Phi H| where Phi H keeps its sign; an interval
+        # where it changes sign hides at most lipschitz * step^2 more
+        turns = np.sum(np.sign(phi_h[1:]) != np.sign(phi_h[:-1]), axis=0)
+        out.append(deviation * (np.abs(np.diff(b, axis=0)).sum(axis=0)
+                                + turns * lipschitz * step**2))
+    return np.minimum.reduce(out) if len(out) > 1 else out[0]
 
 
 def residual_offsets(model: CoMModel, tau: float, delay: float) -> list[np.ndarray]:

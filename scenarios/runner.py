@@ -134,7 +134,14 @@ def certify(scenario: Scenario, w_perp_peak: float = LINEAR_W_PERP,
     zoh = budget.zoh if mujoco_plant else 0.0
     if declared.wbc_budget is not None:
         zoh = declared.wbc_budget
-    sources = dataclasses.replace(sources, extra_u_peak=zoh)
+    inst = declared.wbc_instantaneous if declared.wbc_instantaneous is not None else \
+        (budget.instantaneous if mujoco_plant else 0.0)
+    impulse = declared.wbc_impulse if declared.wbc_impulse is not None else \
+        (budget.impulse if mujoco_plant and budget.impulse is not None else 0.0)
+    # the within-period variation the 1 ms check allows (2 x the instantaneous budget, or the
+    # impulse): what the Smith predictor misses of it shrinks the MPC's initial set
+    sources = dataclasses.replace(sources, extra_u_peak=zoh, u_deviation=2.0 * inst,
+                                  u_impulse=impulse)
     # the calibrations measure the residual at their own tau only; at another tau the bound
     # derived from the instantaneous error (it grows with tau, and with the gains) is declared
     # if larger

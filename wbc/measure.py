@@ -208,12 +208,14 @@ def sole_normal_forces(robot) -> dict[str, float]:
     return out
 
 
-CONTACT_N = 1.0  # N: a sole carrying more than this is part of the support polygon
+# N: a sole carrying more than this is part of the support polygon. 0: any load, since the true
+# CoP carries every sole's force (with 1 N, a sole at 0.5 N pulled the CoP 0.35 mm outside)
+CONTACT_N = 0.0
 
 
 def support_margin(robot, cop: np.ndarray, forces: np.ndarray) -> float:
     """Distance m of ``cop`` (2,) (the true CoP, :func:`true_cop`) inside the support polygon of
-    the last forward pass: the convex hull of the sole rectangles carrying more than CONTACT_N
+    the last forward pass: the convex hull of the sole rectangles carrying any load (CONTACT_N)
     (> 0 inside, < 0 outside, -inf when no sole carries load). A sole that tips onto an edge
     still counts its whole rectangle, so a CoP pressed to that edge shows as a margin near 0.
 

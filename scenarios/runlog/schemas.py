@@ -72,7 +72,7 @@ SCHEMAS: dict[str, dict[str, Any]] = {
         "pc_realised": _arr("realised cCoP [m]", XY),
         "cop": _arr("true CoP of the floor's normal forces [m] (NaN: no contact)", XY),
         "cop_margin": _arr("distance of the true CoP inside the support polygon of the soles "
-                           "carrying > 1 N [m] (< 0 outside; null: no sole loaded)",
+                           "carrying load [m] (< 0 outside; null: no sole loaded)",
                            {"type": ["number", "null"]}),
         "stance": _arr("feet in contact", {"type": "array", "items": {"type": "string"}}),
         "x": _arr("true state of both axes at the step's start, model coordinates "

@@ -192,3 +192,53 @@ def test_orthogonal_miss_box_against_the_exact_delayed_plant(name, delay):
         worst = np.maximum(worst, np.abs(plant.x - a_delta @ plant.sensed_state()))
     assert np.all(worst <= box * (1 + 1e-9) + 1e-15)
     np.testing.assert_allclose(worst, box, rtol=1e-9)
+
+
+# --- the Smith predictor's miss of the input's variation within its period -----------------
+
+def _phi_h(model, r):
+    """Phi(r) H from scipy's matrix exponential (independent of CoMModel.discretise)."""
+    from scipy.linalg import expm
+
+    g, h = model.continuous()
+    return expm(np.atleast_2d(g) * r) @ np.atleast_1d(h)
+
+
+@pytest.mark.parametrize("kind", ["pcc", "px", "pdxp"])
+@pytest.mark.parametrize("seed", range(4))
+def test_within_period_miss_bounds_and_reaches_the_worst_variation(kind, seed):
+    """On random models, delays and bounds: a narrow pulse of integral D placed where |Phi H|
+    peaks, and the sign-matched departure of height delta over the whole window, reach the
+    bound from below to 1e-3 (relative), and nothing exceeds it."""
+    from controller.uncertainty import within_period_miss
+
+    rng = np.random.default_rng(seed)
+    model = CoMModel(kind, rng.uniform(2.0, 5.0), rng.uniform(10.0, 60.0) if kind == "pdxp"
+                     else None)
+    tau, delay = 0.02, rng.uniform(0.002, 0.02)
+    deviation, impulse = rng.uniform(0.001, 0.05), rng.uniform(1e-5, 5e-4)
+    r = np.linspace(0.0, delay, 20001)
+    ph = np.array([_phi_h(model, x) for x in r]).reshape(len(r), -1)
+    # impulse form alone: the pulse at the peak of each component
+    got = within_period_miss(model, tau, delay, 0.0, impulse)
+    reached = impulse * np.abs(ph).max(axis=0)
+    assert np.all(got >= reached * (1 - 1e-12)) and np.all(got <= reached * (1 + 1e-3) + 1e-15)
+    # sup form alone: e = delta sign(Phi H) over the window (trapezoid on 20000 intervals)
+    got = within_period_miss(model, tau, delay, deviation, 0.0)
+    reached = deviation * np.trapezoid(np.abs(ph), r, axis=0)
+    assert np.all(got >= reached * (1 - 1e-6)) and np.all(got <= reached * (1 + 1e-3) + 1e-15)
+    # both: the smaller; none: nothing; no delay: nothing
+    both = within_period_miss(model, tau, delay, deviation, impulse)
+    assert np.allclose(both, np.minimum(within_period_miss(model, tau, delay, deviation, 0.0),
+                                        within_period_miss(model, tau, delay, 0.0, impulse)))
+    assert not within_period_miss(model, tau, delay, 0.0, 0.0).any()
+    assert not within_period_miss(model, tau, 0.0, deviation, impulse).any()
+
+
+def test_a_window_over_two_periods_counts_two_impulses():
+    from controller.uncertainty import within_period_miss
+
+    model = CoMModel("pcc", 3.3)
+    one = within_period_miss(model, 0.02, 0.02, 0.0, 1e-4)
+    two = within_period_miss(model, 0.01, 0.02, 0.0, 1e-4)
+    np.testing.assert_allclose(two, 2 * one)

@@ -37,6 +37,11 @@ BOUNDWALK = [sys.executable, "-m", "scenarios.cli"]
 # a utilisation 0.9017934 -> 0.9017920), every check verdict and exit code unchanged.
 # Re-recorded when the true CoP's support check came (issue 13): /feedback bit-identical; the
 # summaries gained their "true_cop" entry and the check texts one "true CoP" line, nothing else.
+# Re-recorded when the MPC's initial set counted the Smith predictor's miss of a touch-down inside
+# the delay window (controller.uncertainty.within_period_miss): walk-all-disturbances (10 ms
+# delay) plans from its first tick on a smaller Z (-) E, its states moved by up to ~1 mm, its
+# bounds unchanged, 0 violations; the true CoP's polygon now takes any loaded sole (margins of the
+# walks' light-load steps). The other runs' /feedback within 1e-6.
 TOLERANCE = {"stand-3s": 1e-6, "walk-5s": 1e-6, "walk-all-disturbances-5s": 1e-6}
 # name -> (scenario file of today's catalogue, copied as it was, and the simulated time [s])
 RUNS = {
