@@ -283,3 +283,50 @@ def support_margin(site_xpos, site_xmat, sites, corners_local, fz, f_contact, co
                     h = max(h, nx * pts[k, 0] + ny * pts[k, 1])
                 best = min(best, h - (nx * cop[0] + ny * cop[1]))
     return best
+
+
+@_jit
+def floor_contacts(geoms, efc_address, efc_force, frames, pos, n, floor, sole_geoms,
+                   xfrc_applied, com, par, sole_fn, ext_force, cop, pc) -> None:
+    """One pass over the first n contacts of an elliptic-cone model (a contact's force in its
+    frame is efc_force at its first three rows; frames (>= n, 9): rows normal, tangent 1, 2).
+
+    sole_fn (ns,) <- sole_normal_forces' sums, in its order of additions (the same bits);
+    ext_force (3,) <- the world force of every floor contact on the robot plus the applied forces
+    of bodies 1.. (xfrc_applied (nbody, 6)): what cfrc_ext's force rows sum to (self contacts
+    cancel there); cop (2,) <- the normal-force-weighted mean of the floor contact points, NaN
+    when no normal force (true_cop); pc (2,) <- com[:2] - (ext_force / mass + gravity)[:2] /
+    omega^2 (realised_ccop's arithmetic), par = (mass, gravity x, gravity y, omega^2)."""
+    for s in range(sole_geoms.shape[0]):
+        sole_fn[s] = 0.0
+    ext_force[:] = 0.0
+    fz_sum, px, py = 0.0, 0.0, 0.0
+    for i in range(n):
+        a = efc_address[i]
+        fn = efc_force[a]
+        for s in range(sole_geoms.shape[0]):
+            if geoms[i, 0] == sole_geoms[s] or geoms[i, 1] == sole_geoms[s]:
+                sole_fn[s] += fn
+        if geoms[i, 0] == floor:
+            sign = 1.0  # the force of geom 1 on geom 2: the floor's on the robot
+        elif geoms[i, 1] == floor:
+            sign = -1.0
+        else:
+            continue
+        for k in range(3):
+            f = (frames[i, k] * efc_force[a] + frames[i, 3 + k] * efc_force[a + 1]
+                 + frames[i, 6 + k] * efc_force[a + 2])
+            ext_force[k] += sign * f
+            if k == 2:
+                fz_sum += sign * f
+                px += pos[i, 0] * sign * f
+                py += pos[i, 1] * sign * f
+    for b in range(1, xfrc_applied.shape[0]):
+        for k in range(3):
+            ext_force[k] += xfrc_applied[b, k]
+    if fz_sum > 0.0:
+        cop[0], cop[1] = px / fz_sum, py / fz_sum
+    else:
+        cop[0], cop[1] = np.nan, np.nan
+    for k in range(2):
+        pc[k] = com[k] - (ext_force[k] / par[0] + par[1 + k]) / par[3]

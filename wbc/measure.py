@@ -167,9 +167,14 @@ def realised_ccop(robot, c: np.ndarray | None = None) -> np.ndarray:
 
 
 def soles_only(robot) -> bool:
-    """True if every floor contact of the last forward pass is a sole box."""
+    """True if every floor contact of the last forward pass is a sole box (read from the
+    contacts' geom pairs: no force is needed for it; a dozen pairs, plain Python is fastest)."""
+    d, floor = robot.mj_data, robot.mj_floor_geom
     soles = set(robot.mj_sole_geoms.values())
-    return all(g in soles for g, _, _ in contact_forces(robot))
+    for g1, g2 in d.contact.geom[:d.ncon].tolist():
+        if (g1 == floor and g2 not in soles) or (g2 == floor and g1 not in soles):
+            return False
+    return True
 
 
 def sole_normal_forces(robot) -> dict[str, float]:
@@ -242,3 +247,43 @@ def sole_normal_force_array(robot) -> np.ndarray:
     """:func:`sole_normal_forces` as an array (2,) N in SIDES order (a new array each call)."""
     f = sole_normal_forces(robot)
     return np.array([f[s] for s in SIDES])
+
+
+class FloorForces:
+    """The floor's forces of the last forward pass, measured once per 1 ms step (one compiled
+    pass over the contacts instead of sole_normal_forces, true_cop and external_force each
+    reading them: ~40 us -> ~3 us a step in the walk loop). Call :meth:`update` right after
+    ``mj_step``; then, of the step's forward pass:
+
+    sole_fn (2,) N: the soles' normal forces in SIDES order (the bits of sole_normal_forces);
+    cop (2,) m: the true CoP (true_cop, NaN with no contact); pc (2,) m: the realised cCoP
+    (realised_ccop, from the contacts plus xfrc_applied: cfrc_ext's sum without
+    mj_rnePostConstraint). The arrays are reused: copy what must outlive the next update.
+    Elliptic cones only (robots/ sets them); other models raise.
+    """
+
+    def __init__(self, robot):
+        m = robot.mj_model
+        if m.opt.cone != mujoco.mjtCone.mjCONE_ELLIPTIC:
+            raise ValueError("FloorForces: elliptic cones only (robots/ sets them)")
+        self.robot = robot
+        self.sole_fn, self.cop, self.pc = np.zeros(len(SIDES)), np.zeros(2), np.zeros(2)
+        self.ext_force = np.zeros(3)
+        self._soles = np.array([robot.mj_sole_geoms[s] for s in SIDES],
+                               dtype=robot.mj_data.contact.geom.dtype)
+        self._root = root_body(robot)
+        self._par = np.array([robot_mass(robot), *m.opt.gravity[:2], robot.omega**2])
+
+    def update(self) -> None:
+        from wbc import kernels  # numba: loaded with the first contact, not with wbc.measure
+
+        d, robot = self.robot.mj_data, self.robot
+        con = d.contact
+        kernels.floor_contacts(con.geom, con.efc_address, d.efc_force, con.frame, con.pos,
+                               d.ncon, robot.mj_floor_geom, self._soles, d.xfrc_applied,
+                               d.subtree_com[self._root], self._par, self.sole_fn,
+                               self.ext_force, self.cop, self.pc)
+
+    def sole_forces(self) -> dict[str, float]:
+        """sole_fn as sole_normal_forces' dict, by side."""
+        return dict(zip(SIDES, self.sole_fn.tolist(), strict=True))

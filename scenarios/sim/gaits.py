@@ -134,17 +134,11 @@ class StandingGait:
     def replan(self, t: float, x_est: np.ndarray, robot) -> None:
         """Standing has nothing to re-plan."""
 
-    def contact_at(self, t: float, robot) -> Contact:
+    def contact_at(self, t: float, robot, sole_fn: np.ndarray | None = None) -> Contact:
         return self.contact
 
     def stop(self, t: float) -> None:
         """Already at rest."""
-
-
-
-
-
-
 
 
 class WalkingGait:
@@ -189,11 +183,16 @@ class WalkingGait:
         """(x_ref (2, n), u_ref (2,)) of the current plan at the feedback tick t (3.38)."""
         return self.plan.reference_at(t)
 
-    def contact_at(self, t: float, robot) -> Contact:
+    def contact_at(self, t: float, robot, sole_fn: np.ndarray | None = None) -> Contact:
         """The contact state handed to the WBC at step t: the schedule's, except that a swing
-        sole joins the stance when it touches the floor (early or late), see TOUCH_N."""
+        sole joins the stance when it touches the floor (early or late), see TOUCH_N.
+
+        sole_fn: the soles' normal forces N of the last step in SIDES order, if the caller has
+        them already (wbc.measure.FloorForces); else read from robot."""
         state = self.mpc.schedule.contact_at(t)
-        forces = sole_normal_forces(robot)  # of the last step, whose WBC mode modelled_swing was
+        # of the last step, whose WBC mode modelled_swing was
+        forces = sole_normal_forces(robot) if sole_fn is None else dict(
+            zip(SIDES, sole_fn.tolist(), strict=True))
         if self.modelled_swing is not None:
             self.swing_force_max = max(self.swing_force_max, forces[self.modelled_swing])
         self.modelled_swing = None

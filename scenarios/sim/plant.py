@@ -28,16 +28,10 @@ from scenarios.runlog.mcap import McapLog
 from scenarios.runlog.summary import true_cop_summary, write_summary
 from scenarios.runlog.ticks import FEEDBACK_TOPIC, AxisTick, FeedbackTick, Injection
 from scenarios.sim.gaits import StandingGait, WalkingGait, sole_centre, support_box
+from scenarios.sim.records import StepStats, WbcLog
 from scenarios.spec import AXES
 from wbc import WBCCommand, WholeBodyController
-from wbc.measure import (
-    realised_ccop,
-    sole_normal_force_array,
-    soles_only,
-    support_margin,
-    true_com,
-    true_cop,
-)
+from wbc.measure import FloorForces, soles_only, support_margin, true_com
 
 FALL_HEIGHT_RATIO = 0.7  # base below 70 % of its standing height: fallen
 SETTLE_S = 0.5  # s: after a reset the soles are not yet pressed into the floor
@@ -119,6 +113,10 @@ class MujocoRun:
         self.frames = FrameTree(self.urdf, {m.body(b).name: b for b in range(m.nbody)})
         self.logs = [AxisLog() for _ in AXES]
         self.stop = None  # a StopRequest, polled at each feedback tick
+        # the floor's forces of the last forward pass (the settle's last step, here), measured
+        # once per step for the gait's touch-downs, the realised cCoP and the true CoP
+        self.floor = FloorForces(self.robot)
+        self.floor.update()
 
     def _gait(self, state):
         walk = self.ctx.scenario.walk
@@ -138,6 +136,17 @@ class MujocoRun:
         c, cdot = true_com(self.robot, recompute)
         return axis_states(self.model.model, self.model.omega, c, cdot, self.pc_last)
 
+    def state_into(self, out: np.ndarray) -> None:
+        """out (2, n) <- states(recompute=False), without its arrays for pcc (every step)."""
+        m, d = self.robot.mj_model, self.robot.mj_data
+        if self.model.model != "pcc":
+            out[:] = self.states(recompute=False)
+            return
+        mujoco.mj_subtreeVel(m, d)
+        b = self.base_body
+        out[:, 0] = d.subtree_com[b, :2]
+        out[:, 1] = d.subtree_linvel[b, :2]
+
     def _settle(self) -> None:
         """Let the soles press into the floor after the reset (not logged): SETTLE_S of standing
         under a plain DCM feedback toward the initial CoM."""
@@ -154,61 +163,37 @@ class MujocoRun:
         return z < FALL_HEIGHT_RATIO * self.base_z0 or not soles_only(self.robot)
 
 
-class _Stats:
-    """Per-step timings [us] and realisation errors [m], preallocated for the whole run."""
-
-    ROWS = ("wbc_us", "tick_us", "mj_us", "log_us", "cop_err", "cop_margin", "cop_gap")
-
-    def __init__(self, n_steps: int, wall: float):
-        self.per_step = np.zeros((len(self.ROWS), n_steps + 1))
-        self.steps = 0  # filled columns
-        self.mpc_us: list[float] = []  # one per MPC re-plan
-        self.fell = False
-        self.interrupted = False
-        self.wall = wall  # the loop's start, the progress bar's too (the same factor)
-        self.sim_time = 0.0
-
-    def record(self, k: int, wbc_us: float, tick_us: float, mj_us: float, log_us: float,
-               cop_err: float, cop_margin: float, cop_gap: float) -> None:
-        self.per_step[:, k] = wbc_us, tick_us, mj_us, log_us, cop_err, cop_margin, cop_gap
-        self.steps = k + 1
-
-    def column(self, name: str) -> np.ndarray:
-        """One recorded series (at least one value, so that medians exist)."""
-        row = self.ROWS.index(name)
-        return self.per_step[row, :max(self.steps, 1)]
-
-    def summary(self, sim: MujocoRun, error: str) -> dict:
-        wall = time.perf_counter() - self.wall
-        cop = self.column("cop_err")
-        c, _ = true_com(sim.robot)
-        gait = sim.gait
-        walking = isinstance(gait, WalkingGait)
-        return {
-            "at_rest": _at_rest(sim),
-            "fell": self.fell,
-            "error": error,
-            "steps": max(0, gait.lifts - (1 if gait.lift_off else 0)) if walking else 0,
-            "distance_m": float(np.linalg.norm(c[:2] - sim.c_start)),
-            "cop_realisation": {"max_m": float(cop.max()), "p99_m": float(np.percentile(cop, 99))},
-            "true_cop": true_cop_summary(self.column("cop_margin"), self.column("cop_gap"),
-                                         sim.ctx.scenario.certificate.cop_margin),
-            "solver_failures": {"wbc": int(sim.wbc.failures),
-                                "mpc": int(gait.mpc.n_infeasible) if walking else 0},
-            "timing": {"real_time_factor": self.sim_time / max(wall, 1e-9),
-                       "wbc_solve_us_median": float(np.median(self.column("wbc_us"))),
-                       "mpc_solve_us_median": float(np.median(self.mpc_us or [0.0])),
-                       "tick_us_median": float(np.median(self.column("tick_us"))),
-                       # how the WBC ticks were solved: wbc.kkt's fast path or ProxQP
-                       "wbc_solves": sim.wbc.counts(),
-                       # how the MPC's axis QPs were solved: controller.walking.dual or ProxQP
-                       "mpc_solves": {"exact": int(gait.mpc.n_exact) if walking else 0,
-                                      "fallback": int(gait.mpc.n_fallbacks) if walking else 0},
-                       "mujoco_step_us_median": float(np.median(self.column("mj_us"))),
-                       "logging_us_mean": float(np.mean(self.column("log_us"))),
-                       "wall_s": wall,
-                       "share": _shares(self, wall)},
-        }
+def _summary(stats: StepStats, sim: MujocoRun, error: str) -> dict:
+    wall = time.perf_counter() - stats.wall
+    cop = stats.column("cop_err")
+    c, _ = true_com(sim.robot)
+    gait = sim.gait
+    walking = isinstance(gait, WalkingGait)
+    return {
+        "at_rest": _at_rest(sim),
+        "fell": stats.fell,
+        "error": error,
+        "steps": max(0, gait.lifts - (1 if gait.lift_off else 0)) if walking else 0,
+        "distance_m": float(np.linalg.norm(c[:2] - sim.c_start)),
+        "cop_realisation": {"max_m": float(cop.max()), "p99_m": float(np.percentile(cop, 99))},
+        "true_cop": true_cop_summary(stats.column("cop_margin"), stats.column("cop_gap"),
+                                     sim.ctx.scenario.certificate.cop_margin),
+        "solver_failures": {"wbc": int(sim.wbc.failures),
+                            "mpc": int(gait.mpc.n_infeasible) if walking else 0},
+        "timing": {"real_time_factor": stats.sim_time / max(wall, 1e-9),
+                   "wbc_solve_us_median": float(np.median(stats.column("wbc_us"))),
+                   "mpc_solve_us_median": float(np.median(stats.mpc_us or [0.0])),
+                   "tick_us_median": float(np.median(stats.column("tick_us"))),
+                   # how the WBC ticks were solved: wbc.kkt's fast path or ProxQP
+                   "wbc_solves": sim.wbc.counts(),
+                   # how the MPC's axis QPs were solved: controller.walking.dual or ProxQP
+                   "mpc_solves": {"exact": int(gait.mpc.n_exact) if walking else 0,
+                                  "fallback": int(gait.mpc.n_fallbacks) if walking else 0},
+                   "mujoco_step_us_median": float(np.median(stats.column("mj_us"))),
+                   "logging_us_mean": float(np.mean(stats.column("log_us"))),
+                   "wall_s": wall,
+                   "share": _shares(stats, wall)},
+    }
 
 
 def _at_rest(sim: MujocoRun) -> dict:
@@ -221,7 +206,7 @@ def _at_rest(sim: MujocoRun) -> dict:
             "dcm_in_support": bool(np.all(xi >= lo) and np.all(xi <= hi))}
 
 
-def _shares(stats: _Stats, wall: float) -> dict[str, float]:
+def _shares(stats: StepStats, wall: float) -> dict[str, float]:
     """Fraction of the loop's wall time spent in each part."""
     parts = {"wbc": stats.column("tick_us").sum(), "mujoco": stats.column("mj_us").sum(),
              "mpc": sum(stats.mpc_us), "logging": stats.column("log_us").sum()}
@@ -241,7 +226,7 @@ def run_mujoco(ctx, out: Path, mcap: McapLog, progress: Progress, stop=None) -> 
     sim = MujocoRun(ctx, mcap, progress)
     sim.stop = stop
     _log_poses(sim, 0.0)
-    stats = _Stats(ctx.n_ticks * sim.tau_ticks, progress.start())
+    stats = StepStats(ctx.n_ticks * sim.tau_ticks, progress.start())
     error = ""
     try:
         _loop(sim, stats)
@@ -249,35 +234,36 @@ def run_mujoco(ctx, out: Path, mcap: McapLog, progress: Progress, stop=None) -> 
         error = f"{type(exc).__name__}: {exc}"
     axis_logs = {a: lg.arrays() for a, lg in zip(AXES, sim.logs, strict=True)}
     status = "crashed" if error else "interrupted" if stats.interrupted else "complete"
-    extra = {**stats.summary(sim, error), "status": status, "ticks": len(sim.logs[0].u)}
+    extra = {**_summary(stats, sim, error), "status": status, "ticks": len(sim.logs[0].u)}
     return write_summary(out, ctx, axis_logs, extra)
 
 
-def _loop(sim: MujocoRun, stats: _Stats) -> None:
+def _loop(sim: MujocoRun, stats: StepStats) -> None:
     ctx = sim.ctx
     n_steps = ctx.n_ticks * sim.tau_ticks
     stop_at = ctx.scenario.walk.stop_at
     pose_every = ctx.scenario.record.pose_every
-    wbc_log = WbcLog()
+    wbc_log = WbcLog(sim.tau_ticks, sim.states(recompute=False).shape[1])
     try:
         _steps(sim, stats, wbc_log, n_steps, stop_at, pose_every)
     finally:  # whatever ends the run, the last period's WBC log is kept
         wbc_log.flush(sim.mcap)
 
 
-def _steps(sim: MujocoRun, stats: _Stats, wbc_log: WbcLog, n_steps: int, stop_at: float,
+def _steps(sim: MujocoRun, stats: StepStats, wbc_log: WbcLog, n_steps: int, stop_at: float,
            pose_every: int) -> None:
     ctx, robot = sim.ctx, sim.robot
     data, model = robot.mj_data, robot.mj_model
     # the gait's own MPC period (a standing gait never re-plans)
     mpc_ticks = round(sim.gait.config.t_mpc / sim.h) if sim.gait.walking else 0
     p_cmd, n_now = np.zeros(2), np.zeros(2)
+    floor, perf_counter = sim.floor, time.perf_counter
     for k in range(n_steps + 1):
         t = k * sim.h
         if sim.gait.walking and k % mpc_ticks == 0 and k < n_steps:
-            t0 = time.perf_counter()
+            t0 = perf_counter()
             sim.gait.replan(t, _estimate(sim, k), robot)
-            stats.mpc_us.append(1e6 * (time.perf_counter() - t0))
+            stats.mpc_us.append(1e6 * (perf_counter() - t0))
             plan = sim.gait.plan
             sim.mcap.write("/mpc", t, {"t": t, "status": plan.status,
                                        "feasible": bool(plan.feasible),
@@ -297,36 +283,34 @@ def _steps(sim: MujocoRun, stats: _Stats, wbc_log: WbcLog, n_steps: int, stop_at
             p_cmd, n_now = _command(sim, i, t, _sensed(sim, k))
             del sim.sensed[k]
             data.xfrc_applied[sim.base_body, :2] = sim.force_per_m * n_now
-        contact = sim.gait.contact_at(t, robot)
+        contact = sim.gait.contact_at(t, robot, floor.sole_fn)
         p_wbc = _force_loop(sim, p_cmd)
-        t0 = time.perf_counter()
+        t0 = perf_counter()
         out = sim.wbc.step(WBCCommand(p_c_cmd=p_wbc, stance=contact.stance, swing=contact.swing,
                                       fz_max=contact.fz_max))
         data.ctrl[:] = out.tau
-        t1 = time.perf_counter()
+        t1 = perf_counter()
         mujoco.mj_step(model, data)
-        t2 = time.perf_counter()
+        t2 = perf_counter()
         # the state at t for the 1 ms check: mj_step's own forward pass computed it (a second
         # kinematics pass before the step gave the same numbers bit for bit); p_c still of t
-        x_step = sim.states(recompute=False)
-        sim.pc_last = realised_ccop(robot)
-        cop = true_cop(robot)  # the same forward pass: the forces of step k
-        margin = support_margin(robot, cop, sole_normal_force_array(robot))
-        cop_err = float(np.abs(sim.pc_last - (p_wbc - n_now)).max())
+        sim.state_into(wbc_log.next_x())
+        floor.update()  # the same forward pass: the forces of step k
+        sim.pc_last = floor.pc.copy()  # kept past the next update (the feedback tick's log)
+        margin = support_margin(robot, floor.cop, floor.sole_fn)
         if (k + 1 + sim.delay_ticks) % sim.tau_ticks == 0:
             sim.sensed[k + 1 + sim.delay_ticks] = sim.states()
         stats.sim_time = (k + 1) * sim.h
-        t3 = time.perf_counter()
+        t3 = perf_counter()
         if (k + 1) % pose_every == 0:
             _log_poses(sim, stats.sim_time)
-        wbc_log.add(stats.sim_time, out, p_cmd, n_now, sim.pc_last, cop, margin, contact.stance,
-                    x_step)
+        wbc_log.add(stats.sim_time, out, p_cmd, n_now, floor.pc, floor.cop, margin,
+                    contact.stance)
         if (k + 1) % sim.tau_ticks == 0:
             wbc_log.flush(sim.mcap)
             _log_contact(sim, stats.sim_time)
         stats.record(k, out.qp_solve_us, 1e6 * (t1 - t0), 1e6 * (t2 - t1),
-                     1e6 * (time.perf_counter() - t3), cop_err, margin,
-                     float(np.abs(cop - sim.pc_last).max()))
+                     1e6 * (perf_counter() - t3), margin, floor.pc, p_wbc, n_now, floor.cop)
         sim.progress.update(stats.sim_time)
         if (k + 1) % FALL_CHECK_EVERY == 0 and sim.fell():
             stats.fell = True
@@ -353,32 +337,6 @@ def _force_loop(sim: MujocoRun, p_cmd: np.ndarray) -> np.ndarray:
         return p_cmd
     sim.p_force += sim.force_alpha * (p_cmd - sim.p_force)
     return sim.p_force
-
-
-class WbcLog:
-    """The WBC's per-step status, times, commanded and realised cCoP, the true CoP, and the true
-    state (2, n) at the step's start t - h, written as one /wbc message per feedback period
-    (arrays, one entry per 1 ms step, t its end)."""
-
-    FIELDS = ("t", "status", "qp_us", "tick_us", "pc_cmd", "n", "pc_realised", "cop",
-              "cop_margin", "stance", "x")
-
-    def __init__(self):
-        self.rows: dict[str, list] = {f: [] for f in self.FIELDS}
-
-    def add(self, t, out, p_cmd, n_now, pc, cop, margin, stance, x) -> None:
-        # strict JSON: no sole loaded (a fall) has no margin
-        margin = margin if np.isfinite(margin) else None
-        for name, value in zip(self.FIELDS, (t, out.status, out.qp_solve_us, out.tick_us,
-                                             p_cmd.tolist(), n_now.tolist(), pc.tolist(),
-                                             cop.tolist(), margin, stance, x.tolist()),
-                               strict=True):
-            self.rows[name].append(value)
-
-    def flush(self, mcap: McapLog) -> None:
-        if self.rows["t"]:
-            mcap.write("/wbc", self.rows["t"][0], self.rows, raw=True)
-            self.rows = {f: [] for f in self.FIELDS}
 
 
 def _sensed(sim: MujocoRun, k: int) -> list[np.ndarray]:

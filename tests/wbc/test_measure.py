@@ -49,3 +49,42 @@ def test_true_cop_is_the_normal_force_weighted_mean_of_the_contact_points():
         assert np.all(cop >= points.min(axis=0) - 1e-12) and np.all(cop <= points.max(axis=0)
                                                                     + 1e-12)
     assert np.all(hi - lo > 0.05)  # the contacts spanned the soles: a real check of the mean
+
+
+def test_floor_forces_equal_the_separate_measurements():
+    """FloorForces (one compiled pass per step, the plant's) gives the gait's sole forces bit for
+    bit and the true CoP and realised cCoP of true_cop and realised_ccop (cfrc_ext) to 1e-12,
+    with an applied push and the cCoP moving over the soles; soles_only agrees with the
+    per-contact reading."""
+    robot = robots.load("talos")
+    robot.reset()
+    ctrl = WholeBodyController(robot)
+    floor = measure.FloorForces(robot)
+    worst_cop = worst_pc = 0.0
+    for k in range(400):
+        c, _ = measure.true_com(robot)
+        offset = 0.03 * np.array([np.sin(0.05 * k), np.cos(0.07 * k)])
+        robot.mj_data.xfrc_applied[1, :2] = 10.0 * np.sin(0.03 * k), -4.0
+        robot.mj_data.ctrl[:] = ctrl.step(WBCCommand(p_c_cmd=c[:2] + offset)).tau
+        mujoco.mj_step(robot.mj_model, robot.mj_data)
+        floor.update()
+        assert np.array_equal(floor.sole_fn, measure.sole_normal_force_array(robot))
+        assert floor.sole_forces() == measure.sole_normal_forces(robot)
+        worst_cop = max(worst_cop, float(np.abs(floor.cop - measure.true_cop(robot)).max()))
+        worst_pc = max(worst_pc, float(np.abs(floor.pc - measure.realised_ccop(robot)).max()))
+        soles = set(robot.mj_sole_geoms.values())
+        assert measure.soles_only(robot) == all(
+            g in soles for g, _, _ in measure.contact_forces(robot))
+    assert worst_cop < 1e-12 and worst_pc < 1e-12
+
+
+def test_floor_forces_with_nothing_on_the_floor():
+    robot = robots.load("talos")
+    robot.reset()
+    robot.mj_data.qpos[2] += 0.5  # lifted clear of the floor
+    mujoco.mj_forward(robot.mj_model, robot.mj_data)
+    floor = measure.FloorForces(robot)
+    floor.update()
+    assert robot.mj_data.ncon == 0 and measure.soles_only(robot)
+    assert np.all(floor.sole_fn == 0.0) and np.all(np.isnan(floor.cop))
+    np.testing.assert_allclose(floor.pc, measure.realised_ccop(robot), atol=1e-12)
