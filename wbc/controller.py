@@ -24,10 +24,17 @@ ACTIVE_SET = "ACTIVE_SET"  # solved by wbc.kkt with the last ProxQP solution's a
 
 
 def _mode_key(stance) -> tuple[str, ...]:
+    key = _MODE_KEYS.get(stance) if isinstance(stance, tuple) else None
+    if key is not None:
+        return key
     key = tuple(s for s in SIDES if s in stance)
     if not key or len(key) != len(set(stance)):
         raise WBCError(f"stance: {stance!r} is not valid; valid: a non-empty subset of {SIDES}")
     return key
+
+
+# the valid stance tuples (every order) -> their key, so that a tick does not rebuild it
+_MODE_KEYS = {**{k: k for k in (SIDES, SIDES[:1], SIDES[1:])}, SIDES[::-1]: SIDES}
 
 
 class WholeBodyController:

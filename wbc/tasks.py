@@ -116,8 +116,14 @@ def swing_acc_ref(st, side: str, target, cfg) -> np.ndarray:
     """Sole acceleration (6,) (LWA: linear m/s^2, angular rad/s^2): feed-forward + PD."""
     a = np.empty(6)
     vel = st.vel[side]
-    a[:3] = (target.acceleration + cfg.kp_swing * (target.position - st.pos[side])
-             + cfg.kd_swing * (target.velocity - vel[:3]))
-    R_ref = np.eye(3) if target.rotation is None else target.rotation
-    a[3:] = cfg.kp_swing * pin.log3(R_ref @ st.rot[side].T) - cfg.kd_swing * vel[3:]
+    kp, kd = cfg.kp_swing, cfg.kd_swing
+    # the (3,) arithmetic in plain floats, in the same order (the same bits, ~4 us less a tick)
+    a[:3] = [ac + kp * (p - q) + kd * (w - v) for ac, p, q, w, v in zip(
+        np.asarray(target.acceleration, float).tolist(), np.asarray(target.position).tolist(),
+        st.pos[side].tolist(), np.asarray(target.velocity, float).tolist(),
+        vel[:3].tolist(), strict=True)]
+    rot = st.rot[side]
+    # no rotation: the identity's, R^T itself (I @ R^T is exact)
+    error = pin.log3(rot.T if target.rotation is None else target.rotation @ rot.T)
+    a[3:] = kp * error - kd * vel[3:]
     return a
