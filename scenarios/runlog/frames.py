@@ -89,7 +89,7 @@ class FrameTree:
 
         parents = [anchor(j.parent) for j in self.moving]
         self._parent_body = np.array([p[0] for p in parents], dtype=int)
-        self._parent_rot = Rotation.concatenate([p[1] for p in parents])
+        self._parent_quat = Rotation.concatenate([p[1] for p in parents]).as_quat()
         self._parent_pos = np.array([p[2] for p in parents]).reshape(-1, 3)
         self._child_body = np.array([bodies[j.child] for j in self.moving], dtype=int)
         self._root_body = bodies[self.root]
@@ -99,20 +99,51 @@ class FrameTree:
         return [(j.parent, j.child, j.xyz, j.quat) for j in self.fixed]
 
     def moving_transforms(self, xpos: np.ndarray, xquat: np.ndarray
-                          ) -> list[tuple[str, str, np.ndarray, np.ndarray]]:
+                          ) -> list[tuple[str, str, list[float], list[float]]]:
         """(parent, child, xyz, quat x y z w): world to the root link, and each moving joint's
         parent link to child link, from MuJoCo's ``xpos`` (nbody, 3) and ``xquat`` (w, x, y,
-        z)."""
-        rot = Rotation.from_quat(xquat[:, [1, 2, 3, 0]])
-        r_parent = rot[self._parent_body] * self._parent_rot
-        p_parent = xpos[self._parent_body] + rot[self._parent_body].apply(self._parent_pos)
-        r_child, p_child = rot[self._child_body], xpos[self._child_body]
-        r_rel = r_parent.inv() * r_child
-        p_rel = r_parent.inv().apply(p_child - p_parent)
-        quats = r_rel.as_quat()
-        out = [(WORLD, self.root, xpos[self._root_body], rot[self._root_body].as_quat())]
-        out += [(j.parent, j.child, p_rel[i], quats[i]) for i, j in enumerate(self.moving)]
+        z); plain floats (what the /tf writer formats fastest).
+
+        Quaternion products written out on the stacked joints (scipy's Rotation did the same
+        in ~10 calls of ~20 us each: this runs every pose sample of every run)."""
+        q = xquat[:, [1, 2, 3, 0]]
+        q = q / np.linalg.norm(q, axis=1, keepdims=True)
+        qb = q[self._parent_body]
+        r_parent = _quat_mul(qb, self._parent_quat)
+        p_parent = xpos[self._parent_body] + _quat_apply(qb, self._parent_pos)
+        inv = r_parent * _CONJ
+        r_rel = _quat_mul(inv, q[self._child_body])
+        p_rel = _quat_apply(inv, xpos[self._child_body] - p_parent)
+        out = [(WORLD, self.root, xpos[self._root_body].tolist(), q[self._root_body].tolist())]
+        out += [(j.parent, j.child, p, r) for j, p, r in
+                zip(self.moving, p_rel.tolist(), r_rel.tolist(), strict=True)]
         return out
+
+
+_CONJ = np.array([-1.0, -1.0, -1.0, 1.0])  # x, y, z, w: the inverse of a unit quaternion
+
+
+def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton products a b of stacked quaternions (N, 4), x, y, z, w."""
+    ax, ay, az, aw = a.T
+    bx, by, bz, bw = b.T
+    return np.column_stack([aw * bx + ax * bw + ay * bz - az * by,
+                            aw * by - ax * bz + ay * bw + az * bx,
+                            aw * bz + ax * by - ay * bx + az * bw,
+                            aw * bw - ax * bx - ay * by - az * bz])
+
+
+def _quat_apply(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Stacked unit quaternions q (N, 4) (x, y, z, w) applied to vectors v (N, 3):
+    v + 2 w (u x v) + 2 u x (u x v), u the vector part."""
+    u, w = q[:, :3], q[:, 3:]
+    t = 2.0 * _cross(u, v)
+    return v + w * t + _cross(u, t)
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise a x b of (N, 3) arrays (np.cross costs ~10 us of checks on 31 rows)."""
+    return a[:, [1, 2, 0]] * b[:, [2, 0, 1]] - a[:, [2, 0, 1]] * b[:, [1, 2, 0]]
 
 
 def world_poses(transforms: list[dict]) -> dict[str, tuple[np.ndarray, ...]]:
