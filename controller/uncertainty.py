@@ -16,6 +16,7 @@ delay window contributes its own term (for delta <= tau this is exactly the B_de
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -99,7 +100,7 @@ WINDOW_GRID = 1000  # intervals of the delay window for within_period_miss
 
 
 def within_period_miss(model: CoMModel, tau: float, delay: float, deviation: float,
-                       impulse: float) -> np.ndarray:
+                       impulse: float, row: np.ndarray | None = None) -> np.ndarray:
     """Half-widths (n,) of the Smith predictor's miss of the realised input's variation within
     its period, over the delay window [t - delta, t].
 
@@ -111,20 +112,21 @@ def within_period_miss(model: CoMModel, tau: float, delay: float, deviation: flo
     dB(r)/dr, evaluated exactly on a grid of WINDOW_GRID intervals; the max over the grid and
     the integral of |.| from the exact increments of B are raised by the most that can hide
     inside one interval (a Lipschitz bound, |G| max|Phi H|), so the result is an upper bound.
+    ``row`` (n,): the bound of row . miss instead (shape (1,)), e.g. K's, for what the feedback
+    makes of the miss: tighter than |row| times the half-widths.
     """
     n = model.n_states
     if delay <= 0.0 or (deviation <= 0.0 and impulse <= 0.0):
         return np.zeros(n)
-    g = np.atleast_2d(model.continuous()[0])
-    r = np.linspace(0.0, delay, WINDOW_GRID + 1)
-    mats = [model.discretise(float(x)) for x in r]
-    b = np.array([m[1] for m in mats]).reshape(-1, n)
-    h = np.atleast_1d(model.continuous()[1])
-    phi_h = np.array([m[0] @ h for m in mats]).reshape(-1, n)
+    phi_h, b, abs_g = _window_grid(model.model, model.omega, model.gamma, delay)
     step = delay / WINDOW_GRID
-    peak = np.abs(phi_h).max(axis=0)
     # |d/dr Phi H| = |G Phi H| <= |G| peak: what can hide between two grid points
-    lipschitz = np.abs(g).reshape(n, n) @ peak
+    lipschitz = abs_g @ np.abs(phi_h).max(axis=0)
+    if row is not None:
+        row = np.atleast_1d(np.asarray(row, float))
+        lipschitz = np.atleast_1d(np.abs(row) @ lipschitz)
+        phi_h, b = (phi_h @ row)[:, None], (b @ row)[:, None]
+    peak = np.abs(phi_h).max(axis=0)
     out = []
     if impulse > 0.0:
         out.append((peak + lipschitz * step / 2) * impulse * math.ceil(delay / tau - 1e-9))
@@ -135,6 +137,23 @@ def within_period_miss(model: CoMModel, tau: float, delay: float, deviation: flo
         out.append(deviation * (np.abs(np.diff(b, axis=0)).sum(axis=0)
                                 + turns * lipschitz * step**2))
     return np.minimum.reduce(out) if len(out) > 1 else out[0]
+
+
+@functools.lru_cache(maxsize=256)
+def _window_grid(kind: str, omega: float, gamma: float | None,
+                 delay: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Phi(r) H and B(r) on the window's grid (WINDOW_GRID + 1, n), and |G| (n, n): the same
+    for every gain the optimiser tries (cached; read-only arrays)."""
+    model = CoMModel(kind, omega, gamma)
+    n = model.n_states
+    g, h = model.continuous()
+    mats = [model.discretise(float(x)) for x in np.linspace(0.0, delay, WINDOW_GRID + 1)]
+    b = np.array([m[1] for m in mats]).reshape(-1, n)
+    phi_h = np.array([m[0] @ np.atleast_1d(h) for m in mats]).reshape(-1, n)
+    out = (phi_h, b, np.abs(np.atleast_2d(g)).reshape(n, n))
+    for arr in out:
+        arr.flags.writeable = False
+    return out
 
 
 def residual_offsets(model: CoMModel, tau: float, delay: float) -> list[np.ndarray]:
@@ -180,9 +199,11 @@ def u_peak(model: CoMModel, gains: Gains, tau: float, sources: SourceBounds,
     """The bound u^_peak of the disturbance u^ in (3.39), eqs. (3.63), (3.65), (3.67) [m].
 
     u^ = a^ - n^ [- n'^/gamma + k lam n^ for Pd->XP] - K (A_delta x^_{-delta}
-         + sum_j piece_j d_{-1-j} - sum_j A(end_j) w_j) + extra, every source independent and
-    bounded. For Pd->XP with a delay the p_c estimation error -n^ is taken at the sensing instant
-    and goes through A_delta (the thesis writes it at the current instant, the delta = 0 case).
+         + sum_j piece_j d_{-1-j} - sum_j A(end_j) w_j + m) + extra, every source independent and
+    bounded (m: the realised input's variation within its period over the delay window,
+    :func:`within_period_miss`, which the thesis's held inputs do not have). For Pd->XP with
+    a delay the p_c estimation error -n^ is taken at the sensing instant and goes through
+    A_delta (the thesis writes it at the current instant, the delta = 0 case).
     w_peak [m]: a declared per-period residual orthogonal to B (|w_j| <= w_peak per component);
     with a delay the predictor misses the w_j of the window, and K turns that into an input error
     (sum_j |K A(end_j) d| s_max, ``residual_offsets``). The thesis has no such residual.
@@ -207,4 +228,8 @@ def u_peak(model: CoMModel, gains: Gains, tau: float, sources: SourceBounds,
     delayed_inputs = sum(abs(float(k_row @ p)) for p in pieces) * (d_peak + sources.extra_u_peak)
     # K acting on the predictor's miss of the orthogonal residual
     missed = sum(abs(float(k_row @ v)) for v in _miss_vectors(model, tau, sources.delay, w_peak))
-    return direct + est + delayed_inputs + missed
+    # K acting on its miss of the realised input's variation within its period (a touch-down's
+    # spike inside the delay window, which the held value of the period does not carry)
+    within = float(within_period_miss(model, tau, sources.delay, sources.u_deviation,
+                                      sources.u_impulse, row=k_row)[0])
+    return direct + est + delayed_inputs + missed + within

@@ -122,7 +122,7 @@ def budget_for(scenario: Scenario) -> WBCBudget:
 def envelope_budget(envelope, scenario: Scenario) -> WBCBudget:
     """The budget of the scenario's cell (tau, speed class) of its envelope's calibration
     (``tools.calibrate --envelope``), its margin already applied; a tau the envelope does not
-    certify, or whose cell is excluded and not calibrated, takes the nearest calibrated one
+    certify, or whose cell is excluded and not calibrated, takes the nearest calibrated cell
     (the run is uncertified anyway)."""
     table = wbc.budget(scenario.robot).get("envelopes", {}).get(envelope.name)
     hint = f"`python -m tools.calibrate --envelope {envelope.path.stem}`"
@@ -134,11 +134,16 @@ def envelope_budget(envelope, scenario: Scenario) -> WBCBudget:
                             f"calibrated for another declaration of it (its family, limits or "
                             f"calibration plan changed since); re-measure it with {hint}")
     speed = scenario.walk.speed if scenario.walk.enabled else 0.0
-    # an uncertified run (a tau outside, or in an excluded cell the calibration skipped) takes
-    # the nearest calibrated tau
-    calibrated = [t for t in envelope.taus if envelope.cell(t, speed) in table["cells"]]
-    tau = min(calibrated or envelope.taus, key=lambda t: (abs(t - scenario.tau), t))
-    key = envelope.cell(tau, speed)
+    key = envelope.cell(min(envelope.taus, key=lambda t: (abs(t - scenario.tau), t)), speed)
+    if key not in table["cells"]:
+        # an uncertified run (a tau outside, or an excluded cell the calibration skipped) takes
+        # the nearest calibrated cell: tau first, then the speed class
+        own = envelope.cells()
+        calibrated = [k for k in table["cells"] if k in own]
+        if calibrated:
+            key = min(calibrated, key=lambda k: (abs(own[k][0] - scenario.tau),
+                                                 abs(own[k][1] - abs(speed))))
+    tau = envelope.cells().get(key, (scenario.tau, 0.0))[0]
     cell = table["cells"].get(key)
     if cell is None:
         raise ScenarioError(f"tau: no calibrated cell {key!r} in envelope {envelope.name!r}; "

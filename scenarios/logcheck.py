@@ -87,9 +87,13 @@ def recomputed_certificate(sc) -> Certificate:
     """The bounds of a resolved scenario (gains and declared budgets written out)."""
     model = CoMModel(sc.model, sc.omega, sc.gamma if sc.model == "pdxp" else None)
     gains = Gains(sc.gains.k, sc.gains.lam)
-    sources = dataclasses.replace(source_bounds(sc, model),
-                                  extra_u_peak=sc.certificate.wbc_budget)
-    return make_certificate(model, sc.tau, gains, sources, sc.certificate.w_perp)
+    declared = sc.certificate
+    # the within-period variation the run allowed (runner.certify): the Smith predictor's miss
+    # of it is part of u_peak when there is a delay
+    sources = dataclasses.replace(source_bounds(sc, model), extra_u_peak=declared.wbc_budget,
+                                  u_deviation=2.0 * (declared.wbc_instantaneous or 0.0),
+                                  u_impulse=declared.wbc_impulse or 0.0)
+    return make_certificate(model, sc.tau, gains, sources, declared.w_perp)
 
 
 def _same(a: float, b: float) -> bool:

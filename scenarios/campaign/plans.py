@@ -13,6 +13,8 @@ is the envelope's family with the fields of the catalogue's ``walk`` left at the
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from scenarios.campaign.spec import Campaign
@@ -138,11 +140,26 @@ def validation_campaign(envelope: Envelope, runs: int | None = None,
     count = int(plan["runs"] if runs is None else runs)
     sets = []
     while len(sets) < count:  # the excluded cells are not part of the envelope
-        params = _run(envelope, rng, duration, {}, len(sets) % CORNER_EVERY == 0)
+        corner = len(sets) % CORNER_EVERY == 0
+        params = _run(envelope, rng, duration, {}, corner)
+        speed = params.get("walk.speed", 0.0)
+        if corner and envelope.is_excluded(params["tau"], speed):
+            # a corner is the top of what is certified at its tau: the fastest class left in
+            top = _fastest_certified(envelope, params["tau"])
+            if top is None:
+                continue
+            params["walk.speed"] = math.copysign(top, speed)
         if not envelope.is_excluded(params["tau"], params.get("walk.speed", 0.0)):
             sets.append(params)
     return _campaign(envelope, name or f"validate-{envelope.path.stem}", sets,
                      {"duration": duration}, False)
+
+
+def _fastest_certified(envelope: Envelope, tau: float) -> float | None:
+    """The top |walk.speed| of the fastest speed class not excluded at ``tau`` (None: none)."""
+    tops = [top for key, (t, top) in envelope.cells().items()
+            if abs(t - tau) < 1e-12 and key not in envelope.excluded]
+    return max(tops) if tops else None
 
 
 def corner_scenario(envelope: Envelope, tau: float, speed: float, budgets: dict[str, float]):

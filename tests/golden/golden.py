@@ -42,6 +42,10 @@ BOUNDWALK = [sys.executable, "-m", "scenarios.cli"]
 # delay) plans from its first tick on a smaller Z (-) E, its states moved by up to ~1 mm, its
 # bounds unchanged, 0 violations; the true CoP's polygon now takes any loaded sole (margins of the
 # walks' light-load steps). The other runs' /feedback within 1e-6.
+# Re-recorded when u_peak came to count that miss through K (every delayed walk's bounds grow)
+# and the catalogue walks moved to tau = 25 ms (the envelope no longer certifies 0.2 m/s at 20
+# ms): walk-5s and walk-all-disturbances-5s are new runs (0 violations, check exit 0, the 1 ms
+# check and the true CoP passed); stand-3s, lip-worst-case and the figures unchanged.
 TOLERANCE = {"stand-3s": 1e-6, "walk-5s": 1e-6, "walk-all-disturbances-5s": 1e-6}
 # name -> (scenario file of today's catalogue, copied as it was, and the simulated time [s])
 RUNS = {

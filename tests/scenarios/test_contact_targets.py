@@ -32,7 +32,7 @@ def test_g1_walks_certified_inside_its_envelope(tmp_path, capsys):
 
 def test_g1_walking_at_10_ms_is_refused_with_its_reason(tmp_path):
     sc = schema.override(catalog.load("walk-g1"), {"tau": 0.01, "duration": 1.0})
-    with pytest.raises(ScenarioError, match=r"tau=0\.01,speed<=0\.2 excluded .* 30 mm half-width"):
+    with pytest.raises(ScenarioError, match=r"tau=0\.01,speed<=0\.1 excluded .* 30 mm half-width"):
         run(sc, tmp_path / "fast", quiet=True)
     assert not (tmp_path / "fast").exists()
 

@@ -41,7 +41,7 @@ def test_the_shipped_walks_are_inside_the_walking_envelope_and_standing_has_none
 
 @pytest.mark.parametrize(("changes", "message"), [
     ({"tau": 0.005}, r"tau: 0\.005 outside the certified one of 0\.01, 0\.02"),
-    ({"walk.speed": 0.35}, r"walk\.speed: 0\.35 outside the certified \[0, 0\.3\]"),
+    ({"walk.speed": 0.35}, r"walk\.speed: 0\.35 outside the certified \[-0\.3, 0\.3\]"),
     ({"actuation.peak": 0.003}, r"actuation\.peak: 0\.003 outside the certified \[0, 0\.002\]"),
     ({"walk.t_single": 0.6}, r"walk\.t_single: 0\.6 differs from the calibrated default 0\.8"),
     ({"certificate.wbc_budget": 0.001}, r"certificate\.wbc_budget: 0\.001 differs"),
@@ -158,12 +158,13 @@ def test_envelope_of_matches_the_family_only():
 
 def test_an_excluded_cell_is_outside_and_never_sampled(tmp_path):
     text = WALKING.read_text() + (
-        '\n[[excluded]]\ncells = ["tau=0.02,speed<=0.3"]\nreason = "measured: too big"\n')
+        '\n[[excluded]]\ncells = ["tau=0.05,speed<=0.3"]\nreason = "measured: too big"\n')
     path = tmp_path / "cut.toml"
     path.write_text(text)
     envelope = load_envelope(path)
-    assert envelope.excluded["tau=0.02,speed<=0.3"] == "measured: too big"
-    assert envelope.is_excluded(0.02, 0.25) and not envelope.is_excluded(0.02, 0.2)
+    assert envelope.excluded["tau=0.05,speed<=0.3"] == "measured: too big"
+    assert envelope.is_excluded(0.05, 0.25) and not envelope.is_excluded(0.05, 0.2)
+    assert envelope.is_excluded(0.05, -0.25)  # backward walks by their speed's magnitude
     runs = expand(validation_campaign(envelope, runs=80))
     assert not any(envelope.is_excluded(r.scenario.tau, r.scenario.walk.speed) for r in runs)
     assert not any(envelope.is_excluded(r.scenario.tau, r.scenario.walk.speed)
@@ -178,9 +179,9 @@ def test_a_scenario_in_an_excluded_cell_is_refused_with_the_reason(tmp_path, mon
 
     path = tmp_path / "cut.toml"
     path.write_text(WALKING.read_text().split("[[excluded]]")[0] + (
-        '\n[[excluded]]\ncells = ["tau=0.02,speed<=0.2"]\nreason = "measured: too big"\n'))
+        '\n[[excluded]]\ncells = ["tau=0.025,speed<=0.2"]\nreason = "measured: too big"\n'))
     monkeypatch.setattr(scenarios.envelope, "envelopes", lambda: [load_envelope(path)])
-    with pytest.raises(ScenarioError, match=r"cell tau=0\.02,speed<=0\.2 excluded from the "
+    with pytest.raises(ScenarioError, match=r"cell tau=0\.025,speed<=0\.2 excluded from the "
                        r"envelope \(measured: too big\)"):
         refuse_outside(judge(walk()))
     assert judge(walk(**{"walk.speed": 0.25})).certified
@@ -226,27 +227,24 @@ def test_corner_runs_are_fitted_apart_and_the_larger_budget_kept():
 
 
 def test_backward_walking_is_sampled_in_every_class_by_its_speed_magnitude(tmp_path):
-    """An envelope certifying -0.3..0.3 m/s: each class holds forward and backward walks of its
-    |speed|, its corners at +-top; the validation's corners too."""
-    path = tmp_path / "both.toml"
-    path.write_text(WALKING.read_text().replace('"walk.speed" = {low = 0.0, high = 0.3}',
-                                                '"walk.speed" = {low = -0.3, high = 0.3}'))
-    envelope = load_envelope(path)
+    """The shipped envelope certifies -0.3..0.3 m/s: each class holds forward and backward walks
+    of its |speed|, its corners at +-top; the validation's corners too."""
+    envelope = load_envelope(WALKING)
     assert envelope.certified["walk.speed"].low == -0.3
     speeds: dict[str, list[float]] = {}
     for run in expand(calibration_campaign(envelope)):
         sc = run.scenario
         speeds.setdefault(envelope.cell(sc.tau, sc.walk.speed), []).append(sc.walk.speed)
     low = 0.0
-    for top in envelope.speed_classes:
-        got = speeds[f"tau=0.02,speed<={top:g}"]
+    for top in (0.1, 0.2):  # the classes calibrated at 50 ms (0.3 is excluded)
+        got = speeds[f"tau=0.05,speed<={top:g}"]
         assert min(got) < 0 < max(got)  # both directions in the class
         assert all(low - 1e-9 <= abs(v) <= top + 1e-9 for v in got)
         assert {top, -top} <= {round(v, 3) for v in got}  # corners both ways
         low = top + 0.01
     runs = expand(validation_campaign(envelope, runs=80))
-    assert any(r.scenario.walk.speed == -0.3 for r in runs)
-    assert any(r.scenario.walk.speed == 0.3 for r in runs)
+    assert any(r.scenario.walk.speed == -0.2 for r in runs)
+    assert any(r.scenario.walk.speed == 0.2 for r in runs)
 
 
 def test_a_faster_class_never_gets_a_smaller_budget_than_a_slower_one():
@@ -274,3 +272,13 @@ def test_a_faster_class_never_gets_a_smaller_budget_than_a_slower_one():
     assert fast["raised_from"]["impulse"] == "tau=0.02,speed<=0.2"
     for name in ("zoh", "impulse", "w_perp", "instantaneous"):  # monotone, each measure
         assert slow[name] <= mid[name] <= fast[name]
+
+
+def test_validation_corners_sit_at_the_fastest_certified_class_when_the_top_is_excluded():
+    """G1's fast class is excluded at every tau: the validation's corners (one in four) walk at
+    the top of the fastest class left, and drawing the sample terminates."""
+    envelope = load_envelope(ENVELOPE_DIR / "g1_walking.toml")
+    runs = expand(validation_campaign(envelope, runs=40))
+    speeds = [abs(r.scenario.walk.speed) for r in runs]
+    assert all(not envelope.is_excluded(r.scenario.tau, r.scenario.walk.speed) for r in runs)
+    assert max(speeds) == pytest.approx(0.1) and speeds.count(0.1) >= 10
