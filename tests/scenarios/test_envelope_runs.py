@@ -39,14 +39,14 @@ def test_a_walk_outside_is_refused_before_any_file_and_runs_marked_when_asked(tm
 
 
 def test_a_walk_inside_runs_certified_with_its_cells_budget_logged(tmp_path, capsys):
-    path = scenario_file(tmp_path, **{"walk.speed": 0.12, "tau": 0.02})
+    path = scenario_file(tmp_path, **{"walk.speed": 0.12, "tau": 0.025})
     out = tmp_path / "run"
     assert cli(["run", str(path), "--out", str(out), "--quiet"]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["envelope"] == {"name": "talos-walking", "certified": True,
                                    "file": "talos_walking.toml", "outside": []}
     budget = budget_for(schema.load(path))
-    assert budget.provenance == "talos:envelope talos-walking tau=0.02,speed<=0.2"
+    assert budget.provenance == "talos:envelope talos-walking tau=0.025,speed<=0.2"
     logged = schema.load(out / "scenario.toml").certificate
     assert logged.wbc_budget == budget.zoh and logged.wbc_impulse == budget.impulse
     assert logged.wbc_instantaneous == budget.instantaneous and logged.w_perp == budget.w_perp
@@ -65,7 +65,7 @@ def test_check_fails_a_run_whose_1ms_states_break_their_bound(tmp_path, monkeypa
     from scenarios.between import BetweenResult
 
     out = tmp_path / "run"
-    assert cli(["run", str(scenario_file(tmp_path, tau=0.02)), "--out", str(out),
+    assert cli(["run", str(scenario_file(tmp_path, tau=0.025)), "--out", str(out),
                 "--quiet"]) == 0
     broken = BetweenResult({"c_x": {"max_error": 2.0, "bound": 1.0, "sampled_bound": 1.0,
                                     "utilisation": 2.0, "violations": 3}}, 1, 0.0, 300, 0.0,

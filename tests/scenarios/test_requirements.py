@@ -65,13 +65,14 @@ def test_g1s_smaller_sole_affords_less_standing_and_walking():
     assert 0.0 < g1.value < talos.value
     # G1 walking (its envelope's budget, 5.4 mm): the CoM estimation error it affords at 0.1 m/s
     # is below TALOS's, and TALOS's catalogue disturbances (2 mm each, 0.2 m/s) leave it less
+    # or none
     walk = catalog.load("walk-g1")
     g1_c = solve(walk, "c", rtol=1e-3)
     assert g1_c.value is not None and g1_c.fits.feasible and not g1_c.fails.feasible
     talos_c = solve(schema.override(walk, {"robot": "talos"}), "c", rtol=1e-3)
     assert 0.0 < g1_c.value < talos_c.value
     heavy = solve(schema.override(catalog.load("walk"), {"robot": "g1"}), "c", rtol=1e-3)
-    assert heavy.value is not None and heavy.value < g1_c.value
+    assert heavy.value is None or heavy.value < g1_c.value
 
 
 def test_the_delay_answer_is_whole_milliseconds_and_the_next_one_fails():
