@@ -30,7 +30,7 @@ from scenarios import schema
 from scenarios.between_bounds import SUPREMUM_RTOL, allowance, has_between
 from scenarios.logcheck import IncompleteLogError, certificate_of
 from scenarios.runlog.mcap import read_mcap
-from scenarios.runlog.summary import COP_MARGIN_TOL
+from scenarios.runlog.summary import true_cop_summary
 from scenarios.spec import AXES, ScenarioError
 
 __all__ = ["BetweenResult", "SupportResult", "check_between", "check_support", "save_between",
@@ -79,7 +79,7 @@ class SupportResult:
 
 def check_support(run_dir: str | Path) -> SupportResult | None:
     """The true CoP check of a MuJoCo run from its log (``/wbc`` ``cop_margin``, logged per
-    step by the plant, ``wbc.measure.support_margin``); None for a log without it."""
+    step by the plant, ``wbc.measure.FloorForces``); None for a log without it."""
     run_dir = Path(run_dir)
     sc = schema.load(run_dir / "scenario.toml")
     msgs, _ = read_mcap(run_dir / "data.mcap", ["/wbc"])  # a cut log: checked up to the cut
@@ -91,9 +91,9 @@ def check_support(run_dir: str | Path) -> SupportResult | None:
     pc = np.concatenate([np.asarray(r["pc_realised"], float) for r in rows])
     gap = np.abs(cop - pc).max(axis=1)
     required = sc.certificate.cop_margin
-    low = float(margin.min())
-    return SupportResult(low if np.isfinite(low) else None, required,
-                         int(np.sum(~(margin >= required - COP_MARGIN_TOL))), int(margin.size),
+    # the run's own rule (summary.json's true_cop); the gap ignores steps with no contact
+    tc = true_cop_summary(margin, gap, required)
+    return SupportResult(tc["margin_min_m"], required, tc["violations"], int(margin.size),
                          float(np.nanmax(gap, initial=0.0)))
 
 
@@ -168,10 +168,11 @@ def write_between(run_dir: str | Path) -> BetweenResult:
     return result
 
 
-def save_between(run_dir: str | Path, result: BetweenResult) -> None:
-    """Write ``result`` as ``run_dir/between.json``, with the true CoP's check
-    (:func:`check_support`) when the log has it."""
-    support = check_support(run_dir)
+def save_between(run_dir: str | Path, result: BetweenResult,
+                 support: SupportResult | None = None) -> None:
+    """Write ``result`` as ``run_dir/between.json``, with the true CoP's check (``support``,
+    else :func:`check_support`'s) when the log has it."""
+    support = support if support is not None else check_support(run_dir)
     extra = {} if support is None else {"true_cop": {
         "passed": support.passed, "margin_min_m": support.margin_min,
         "required_m": support.required, "violations": support.violations,

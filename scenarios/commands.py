@@ -87,7 +87,7 @@ def _print_between(run_dir: Path) -> bool:
     """The 1 ms check of a MuJoCo run (``scenarios.between``), one line; True on a violation.
     A run it does not apply to (the linear plant, Pd->XP, no 1 ms states) says why."""
     from scenarios import schema
-    from scenarios.between import check_between, save_between
+    from scenarios.between import check_between, check_support, save_between
     from scenarios.between_bounds import has_between
     from scenarios.logcheck import IncompleteLogError
 
@@ -99,8 +99,9 @@ def _print_between(run_dir: Path) -> bool:
     except IncompleteLogError as exc:
         print(f"between the instants: not checked ({exc})")
         return False
+    support = check_support(run_dir)  # one read of the 1 ms log for the file and the line
     try:
-        save_between(run_dir, result)
+        save_between(run_dir, result, support)
     except OSError as exc:  # a read-only log is still checked: only the file is not written
         print(f"between.json not written ({exc.filename}: {exc.strerror})")
     bound_violations = sum(v["violations"] for v in result.variables.values())
@@ -111,14 +112,12 @@ def _print_between(run_dir: Path) -> bool:
     print(f"between the instants (every 1 ms step, {result.steps} steps): bound violations "
           f"{bound_violations}, assumption violations {result.assumption_violations} ({allowed}); "
           f"utilisation of the bound over a period: {utils}")
-    return bool(bound_violations or result.assumption_violations) | _print_support(run_dir)
+    return bool(bound_violations or result.assumption_violations) | _print_support(support)
 
 
-def _print_support(run_dir: Path) -> bool:
-    """The true CoP's check of every 1 ms step, one line; True on a violation."""
-    from scenarios.between import check_support
-
-    s = check_support(run_dir)
+def _print_support(s) -> bool:
+    """The true CoP's check of every 1 ms step (``scenarios.between.SupportResult`` or None:
+    a log without it), one line; True on a violation."""
     if s is None:
         return False
     low = "none (a step with no sole loaded)" if s.margin_min is None \

@@ -112,12 +112,20 @@ def prepare(scenario: Scenario, w_perp_peak: float = LINEAR_W_PERP,
     if scenario.plant == "mujoco":
         budget = budget or budget_for(scenario)
     model, sources, cert = certify(scenario, w_perp_peak, budget)
+    inst, impulse = wbc_variation(scenario, budget)
+    return RunContext(scenario, model, sources, cert, inject(scenario, cert, scenario.n_ticks),
+                      wbc_instantaneous=inst, wbc_impulse=impulse)
+
+
+def wbc_variation(scenario: Scenario,
+                  budget: WBCBudget | None) -> tuple[float | None, float | None]:
+    """The WBC's within-period variation a run allows: (instantaneous error [m], impulse over a
+    period [m s]), each the scenario's declared one, else the budget's (None: neither)."""
     inst, impulse = scenario.certificate.wbc_instantaneous, scenario.certificate.wbc_impulse
     if budget is not None:
         inst = budget.instantaneous if inst is None else inst
         impulse = budget.impulse if impulse is None else impulse
-    return RunContext(scenario, model, sources, cert, inject(scenario, cert, scenario.n_ticks),
-                      wbc_instantaneous=inst, wbc_impulse=impulse)
+    return inst, impulse
 
 
 def certify(scenario: Scenario, w_perp_peak: float = LINEAR_W_PERP,
@@ -134,14 +142,11 @@ def certify(scenario: Scenario, w_perp_peak: float = LINEAR_W_PERP,
     zoh = budget.zoh if mujoco_plant else 0.0
     if declared.wbc_budget is not None:
         zoh = declared.wbc_budget
-    inst = declared.wbc_instantaneous if declared.wbc_instantaneous is not None else \
-        (budget.instantaneous if mujoco_plant else 0.0)
-    impulse = declared.wbc_impulse if declared.wbc_impulse is not None else \
-        (budget.impulse if mujoco_plant and budget.impulse is not None else 0.0)
+    inst, impulse = wbc_variation(scenario, budget if mujoco_plant else None)
     # the within-period variation the 1 ms check allows (2 x the instantaneous budget, or the
-    # impulse): what the Smith predictor misses of it shrinks the MPC's initial set
-    sources = dataclasses.replace(sources, extra_u_peak=zoh, u_deviation=2.0 * inst,
-                                  u_impulse=impulse)
+    # impulse): the Smith predictor's miss of it enters u_peak and the MPC's initial set
+    sources = dataclasses.replace(sources, extra_u_peak=zoh, u_deviation=2.0 * (inst or 0.0),
+                                  u_impulse=impulse or 0.0)
     # the calibrations measure the residual at their own tau only; at another tau the bound
     # derived from the instantaneous error (it grows with tau, and with the gains) is declared
     # if larger

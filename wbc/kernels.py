@@ -13,17 +13,8 @@ soles are consecutive in the stacked sole buffers of WholeBodyState, from sole i
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
-
-def _jit(fn):
-    """numba.njit with the on-disk cache; without a writable cache location (a read-only
-    install), numba refuses cache=True at decoration, so compile per process instead."""
-    try:
-        return njit(cache=True)(fn)
-    except RuntimeError:
-        return njit(cache=False)(fn)
-
+from controller.jitlinalg import jit as _jit
 
 # Indices into the scalar parameter vector `par` of fill_mode.
 P_MASS, P_W_BASE, P_W_POSTURE, P_KP_POSTURE, P_KD_POSTURE, P_W_SWING = range(6)

@@ -26,7 +26,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from wbc.kernels import _jit
+from controller.jitlinalg import backward, cholesky, forward
+from controller.jitlinalg import jit as _jit
 
 # kkt_solve's outcomes
 ACCEPTED = 0  # x_e satisfies every inequality row: the QP's optimum
@@ -137,41 +138,6 @@ def _backward(L, y, i0, i1, cpl, idx, c0, c1) -> None:
 
 
 @_jit
-def _cholesky_dense(S, m) -> bool:
-    """S[:m, :m] <- its lower Cholesky factor, in place (column j reads S[j:, j] before
-    overwriting it); False if not positive definite."""
-    for j in range(m):
-        d = S[j, j]
-        for k in range(j):
-            d -= S[j, k] * S[j, k]
-        if not d > 0.0:
-            return False
-        d = np.sqrt(d)
-        S[j, j] = d
-        for i in range(j + 1, m):
-            s = S[i, j]
-            for k in range(j):
-                s -= S[i, k] * S[j, k]
-            S[i, j] = s / d
-    return True
-
-
-@_jit
-def _solve_dense(S, y, m) -> None:
-    """y <- (S S^T)^-1 y for the lower factor S[:m, :m] of _cholesky_dense."""
-    for i in range(m):
-        s = y[i]
-        for k in range(i):
-            s -= S[i, k] * y[k]
-        y[i] = s / S[i, i]
-    for i in range(m - 1, -1, -1):
-        s = y[i]
-        for k in range(i + 1, m):
-            s -= S[k, i] * y[k]
-        y[i] = s / S[i, i]
-
-
-@_jit
 def _factor(H, A, nv, L, Y, S, cpl, idx, nc, has_f) -> bool:
     """L L^T = H (block-diagonal), Y = (L^-1 A^T)^T, S <- Cholesky factor of Y Y^T; False if
     impossible (H not block-diagonal positive definite, A rank-deficient).
@@ -210,7 +176,7 @@ def _factor(H, A, nv, L, Y, S, cpl, idx, nc, has_f) -> bool:
             for i in range(top):
                 s += Y[a, i] * Y[c, i]
             S[a, c] = s
-    return _cholesky_dense(S, m)
+    return cholesky(S, m, S)
 
 
 @_jit
@@ -229,7 +195,8 @@ def _step(L, Y, S, nv, cpl, idx, nc, has_f, rhs_x, rhs_eq, x, lam, w) -> None:
         for i in range(n if has_f[e] else nv):
             s += Y[e, i] * w[i]
         lam[e] = s
-    _solve_dense(S, lam, m)
+    forward(S, m, lam)
+    backward(S, m, lam)
     for i in range(n):
         x[i] = w[i]
     for e in range(m):

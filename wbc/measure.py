@@ -218,31 +218,16 @@ def sole_normal_forces(robot) -> dict[str, float]:
 CONTACT_N = 0.0
 
 
-def support_margin(robot, cop: np.ndarray, forces: np.ndarray) -> float:
-    """Distance m of ``cop`` (2,) (the true CoP, :func:`true_cop`) inside the support polygon of
-    the last forward pass: the convex hull of the sole rectangles carrying any load (CONTACT_N)
-    (> 0 inside, < 0 outside, -inf when no sole carries load). A sole that tips onto an edge
-    still counts its whole rectangle, so a CoP pressed to that edge shows as a margin near 0.
-
-    ``forces`` (2,) N: the soles' normal forces of that pass in SIDES order
-    (:func:`sole_normal_force_array`). About 2 us: a compiled kernel on MuJoCo's own arrays.
-    """
-    from wbc import kernels  # numba: loaded with the first contact, not with wbc.measure
-
-    d = robot.mj_data
-    cache = robot.__dict__.get("_support_fn")
-    if cache is None:
-        local = []
-        for side in SIDES:
-            rect = robot.sole_rectangles[side]
-            (hx, hy), (cx, cy) = rect.half_size, rect.centre
-            local += [(cx + sx * hx, cy + sy * hy, 0.0) for sx, sy in
-                      ((1, 1), (1, -1), (-1, -1), (-1, 1))]
-        ids = np.array([robot.mj_sole_sites[s] for s in SIDES])
-        cache = robot.__dict__["_support_fn"] = (ids, np.array(local))
-    ids, local = cache
-    return kernels.support_margin(d.site_xpos, d.site_xmat, ids, local, forces, CONTACT_N,
-                                  cop)
+def sole_corners(robot) -> tuple[np.ndarray, np.ndarray]:
+    """The sole sites (2,) in SIDES order and each sole's rectangle corners in its site frame
+    (8, 3) m, the support polygon's inputs (``kernels.support_margin``)."""
+    local = []
+    for side in SIDES:
+        rect = robot.sole_rectangles[side]
+        (hx, hy), (cx, cy) = rect.half_size, rect.centre
+        local += [(cx + sx * hx, cy + sy * hy, 0.0) for sx, sy in
+                  ((1, 1), (1, -1), (-1, -1), (-1, 1))]
+    return np.array([robot.mj_sole_sites[s] for s in SIDES]), np.array(local)
 
 
 def sole_normal_force_array(robot) -> np.ndarray:
@@ -260,7 +245,11 @@ class FloorForces:
     sole_fn (2,) N: the soles' normal forces in SIDES order (the bits of sole_normal_forces);
     cop (2,) m: the true CoP (true_cop, NaN with no contact); pc (2,) m: the realised cCoP
     (realised_ccop, from the contacts plus xfrc_applied: cfrc_ext's sum without
-    mj_rnePostConstraint). The arrays are reused: copy what must outlive the next update.
+    mj_rnePostConstraint); margin m: the true CoP's distance inside the support polygon, the
+    convex hull of the sole rectangles carrying any load (CONTACT_N; > 0 inside, < 0 outside,
+    -inf when no sole carries load; a sole that tips onto an edge still counts its whole
+    rectangle, so a CoP pressed to that edge shows as a margin near 0; about 2 us).
+    The arrays are reused: copy what must outlive the next update.
     Elliptic cones only (robots/ sets them); other models raise.
     """
 
@@ -275,6 +264,8 @@ class FloorForces:
                                dtype=robot.mj_data.contact.geom.dtype)
         self._root = root_body(robot)
         self._par = np.array([robot_mass(robot), *m.opt.gravity[:2], robot.omega**2])
+        self._sites, self._corners = sole_corners(robot)
+        self.margin = -np.inf
 
     def update(self) -> None:
         from wbc import kernels  # numba: loaded with the first contact, not with wbc.measure
@@ -285,6 +276,8 @@ class FloorForces:
                                d.ncon, robot.mj_floor_geom, self._soles, d.xfrc_applied,
                                d.subtree_com[self._root], self._par, self.sole_fn,
                                self.ext_force, self.cop, self.pc)
+        self.margin = kernels.support_margin(d.site_xpos, d.site_xmat, self._sites,
+                                             self._corners, self.sole_fn, CONTACT_N, self.cop)
 
     def sole_forces(self) -> dict[str, float]:
         """sole_fn as sole_normal_forces' dict, by side."""

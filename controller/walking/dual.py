@@ -23,7 +23,11 @@ H z + g + C^T y = 0 with y >= 0 on an upper bound, y <= 0 on a lower one.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from controller.jitlinalg import backward as _backward
+from controller.jitlinalg import cholesky as _cholesky
+from controller.jitlinalg import forward as _forward
+from controller.jitlinalg import jit as _jit
 
 __all__ = ["CHECK_FAILED", "INFEASIBLE", "MAX_ITER", "OPTIMAL", "SINGULAR", "TOL", "solve"]
 
@@ -37,53 +41,6 @@ CHECK_FAILED = 4  # the recomputed point misses a KKT condition by more than tol
 # ProxQP's eps_abs (1e-7) and MPCConfig.solver_margin (1e-6), which absorbs it
 TOL = 1e-10
 _DEPENDENT = 1e-12  # a row is dependent on the active ones below this relative residual
-
-
-def _jit(fn):
-    """numba.njit with the on-disk cache, compiled per process where the cache is not writable."""
-    try:
-        return njit(cache=True)(fn)
-    except RuntimeError:
-        return njit(cache=False)(fn)
-
-
-@_jit
-def _cholesky(A, n, L) -> bool:
-    """L[:n, :n] <- lower Cholesky factor of A[:n, :n]; False unless positive definite."""
-    for j in range(n):
-        d = A[j, j]
-        for k in range(j):
-            d -= L[j, k] * L[j, k]
-        if not d > 0.0:
-            return False
-        d = np.sqrt(d)
-        L[j, j] = d
-        for i in range(j + 1, n):
-            s = A[i, j]
-            for k in range(j):
-                s -= L[i, k] * L[j, k]
-            L[i, j] = s / d
-    return True
-
-
-@_jit
-def _forward(L, n, y) -> None:
-    """y <- L^-1 y (L lower, n x n)."""
-    for i in range(n):
-        s = y[i]
-        for k in range(i):
-            s -= L[i, k] * y[k]
-        y[i] = s / L[i, i]
-
-
-@_jit
-def _backward(L, n, y) -> None:
-    """y <- L^-T y (L lower, n x n)."""
-    for i in range(n - 1, -1, -1):
-        s = y[i]
-        for k in range(i + 1, n):
-            s -= L[k, i] * y[k]
-        y[i] = s / L[i, i]
 
 
 @_jit
@@ -100,23 +57,36 @@ def _gram(Y, rows, nu, k, S, Ls) -> bool:
 
 
 @_jit
-def _project(Y, rows, nu, k, Ls, v, r, w) -> None:
-    """r <- multipliers of v on the active rows (least squares), w <- v - sum_a r_a nu_a Y[rows[a]],
-    its residual, orthogonal to them."""
+def _dot_rows(Y, rows, nu, k, v, out) -> None:
+    """out[a] <- nu_a Y[rows[a]] . v for the k active rows."""
     nz = Y.shape[1]
     for a in range(k):
         s = 0.0
         for i in range(nz):
             s += Y[rows[a], i] * v[i]
-        r[a] = s * nu[a]
+        out[a] = s * nu[a]
+
+
+@_jit
+def _add_rows(Y, rows, nu, k, c, sign, w) -> None:
+    """w <- w + sign sum_a c_a nu_a Y[rows[a]] (sign +-1)."""
+    nz = Y.shape[1]
+    for a in range(k):
+        ca = sign * c[a] * nu[a]
+        for i in range(nz):
+            w[i] += ca * Y[rows[a], i]
+
+
+@_jit
+def _project(Y, rows, nu, k, Ls, v, r, w) -> None:
+    """r <- multipliers of v on the active rows (least squares), w <- v - sum_a r_a nu_a Y[rows[a]],
+    its residual, orthogonal to them."""
+    _dot_rows(Y, rows, nu, k, v, r)
     _forward(Ls, k, r)
     _backward(Ls, k, r)
-    for i in range(nz):
+    for i in range(Y.shape[1]):
         w[i] = v[i]
-    for a in range(k):
-        c = r[a] * nu[a]
-        for i in range(nz):
-            w[i] -= c * Y[rows[a], i]
+    _add_rows(Y, rows, nu, k, r, -1.0, w)
 
 
 @_jit
@@ -141,10 +111,7 @@ def _equality_point(L, Y, q, C, lo, hi, rows, nu, k, S, Ls, x, u, xi, w) -> bool
     _backward(Ls, k, u)
     for j in range(nz):
         xi[j] = -q[j]
-    for a in range(k):
-        c = u[a] * nu[a]
-        for j in range(nz):
-            xi[j] += c * Y[rows[a], j]
+    _add_rows(Y, rows, nu, k, u, 1.0, xi)
     for j in range(nz):
         x[j] = xi[j]
     _backward(L, nz, x)
@@ -318,19 +285,14 @@ def _refine(H, g, C, lo, hi, L, Y, rows, nu, k, S, Ls, x, u, xi, w) -> None:
     qq = rx.copy()
     _forward(L, nz, qq)
     du = np.empty(k)
+    _dot_rows(Y, rows, nu, k, qq, du)
     for a in range(k):
-        s = 0.0
-        for j in range(nz):
-            s += Y[rows[a], j] * qq[j]
-        du[a] = rb[a] - nu[a] * s
+        du[a] = rb[a] - du[a]
     _forward(Ls, k, du)
     _backward(Ls, k, du)
     for j in range(nz):
         xi[j] = qq[j]
-    for a in range(k):
-        c = du[a] * nu[a]
-        for j in range(nz):
-            xi[j] += c * Y[rows[a], j]
+    _add_rows(Y, rows, nu, k, du, 1.0, xi)
     _backward(L, nz, xi)
     for j in range(nz):
         x[j] += xi[j]

@@ -31,7 +31,7 @@ from scenarios.sim.gaits import StandingGait, WalkingGait, sole_centre, support_
 from scenarios.sim.records import StepStats, WbcLog
 from scenarios.spec import AXES
 from wbc import WBCCommand, WholeBodyController
-from wbc.measure import FloorForces, soles_only, support_margin, true_com
+from wbc.measure import FloorForces, soles_only, true_com
 
 FALL_HEIGHT_RATIO = 0.7  # base below 70 % of its standing height: fallen
 SETTLE_S = 0.5  # s: after a reset the soles are not yet pressed into the floor
@@ -304,20 +304,20 @@ def _steps(sim: MujocoRun, stats: StepStats, wbc_log: WbcLog, n_steps: int, stop
         sim.state_into(wbc_log.next_x())
         floor.update()  # the same forward pass: the forces of step k
         sim.pc_last = floor.pc.copy()  # kept past the next update (the feedback tick's log)
-        margin = support_margin(robot, floor.cop, floor.sole_fn)
         if (k + 1 + sim.delay_ticks) % sim.tau_ticks == 0:
             sim.sensed[k + 1 + sim.delay_ticks] = sim.states()
         stats.sim_time = (k + 1) * sim.h
         t3 = perf_counter()
         if (k + 1) % pose_every == 0:
             _log_poses(sim, stats.sim_time)
-        wbc_log.add(stats.sim_time, out, p_cmd, n_now, floor.pc, floor.cop, margin,
+        wbc_log.add(stats.sim_time, out, p_cmd, n_now, floor.pc, floor.cop, floor.margin,
                     contact.stance)
         if (k + 1) % sim.tau_ticks == 0:
             wbc_log.flush(sim.mcap)
             _log_contact(sim, stats.sim_time)
         stats.record(k, out.qp_solve_us, 1e6 * (t1 - t0), 1e6 * (t2 - t1),
-                     1e6 * (perf_counter() - t3), margin, floor.pc, p_wbc, n_now, floor.cop)
+                     1e6 * (perf_counter() - t3), floor.margin, floor.pc, p_wbc, n_now,
+                     floor.cop)
         if (k + 1) % FALL_CHECK_EVERY == 0 and sim.fell():
             stats.fell = True
             break

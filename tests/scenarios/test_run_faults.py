@@ -37,21 +37,22 @@ def lip_file(tmp_path: Path, duration: float, rerun: bool = False) -> Path:
     return path
 
 
+def _short_run(tmp_path_factory, name: str, duration: float, label: str) -> Path:
+    out = tmp_path_factory.mktemp("runfaults") / label
+    runner.run(schema.override(catalog.load(name), {
+        "duration": duration, "record.rerun": False}), out, quiet=True)
+    return out
+
+
 @pytest.fixture(scope="module")
 def linear(tmp_path_factory):
-    out = tmp_path_factory.mktemp("runfaults") / "linear"
-    runner.run(schema.override(catalog.load("lip-worst-case"), {
-        "duration": 0.5, "record.rerun": False}), out, quiet=True)
-    return out
+    return _short_run(tmp_path_factory, "lip-worst-case", 0.5, "linear")
 
 
 @pytest.fixture(scope="module")
 def stand(tmp_path_factory):
     """A 0.3 s MuJoCo stand: its log has the 1 ms states and the inter-sample bounds."""
-    out = tmp_path_factory.mktemp("runfaults") / "stand"
-    runner.run(schema.override(catalog.load("stand"), {
-        "duration": 0.3, "record.rerun": False}), out, quiet=True)
-    return out
+    return _short_run(tmp_path_factory, "stand", 0.3, "stand")
 
 
 # --- a recording that fails ----------------------------------------------------------------
