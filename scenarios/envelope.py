@@ -192,10 +192,27 @@ def load_envelope(path: str | Path) -> Envelope:
             raise ScenarioError(f"{path}: {key!r} is not a scenario field; valid: "
                                 f"{', '.join(sorted(SCHEMA_KEYS))}")
     certified = {k: _limit(path, k, v) for k, v in raw["certified"].items()}
+    _check_calibration(path, raw.get("calibration", {}))
     envelope = Envelope(raw.get("name", path.stem), path, dict(raw["applies"]), certified,
                         dict(raw.get("calibration", {})), dict(raw.get("validation", {})),
                         raw.get("description", ""))
     return dataclasses.replace(envelope, excluded=_excluded(envelope, raw.get("excluded", [])))
+
+
+# [calibration] probabilities: key -> (lowest, highest), both excluded
+PROBABILITIES = {"exceedance": (0.0, 0.5), "confidence": (0.5, 1.0)}
+
+
+def _check_calibration(path: Path, plan: dict) -> None:
+    """The calibration's probabilities inside their open ranges (a one-line error if not)."""
+    for key, (low, high) in PROBABILITIES.items():
+        value = plan.get(key)
+        if value is None:
+            continue
+        if isinstance(value, bool) or not isinstance(value, int | float) \
+                or not low < value < high:
+            raise ScenarioError(f"{path}: calibration.{key}: {value!r}; valid: a number in "
+                                f"({low:g}, {high:g})")
 
 
 def _excluded(envelope: Envelope, entries: Any) -> dict[str, str]:

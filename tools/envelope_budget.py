@@ -10,7 +10,10 @@ sample with a provisional budget; from each run it keeps the per-run maxima of
 - ``deviation``: the largest 1 ms departure (recorded; half of it is the instantaneous budget).
 
 A cell's budget for each is the larger of its largest per-run maximum and the (1 - exceedance)
-quantile of a Gumbel law fitted to the per-run maxima (the law of a maximum), fitted to the
+quantile of a Gumbel law fitted to the per-run maxima (the law of a maximum), or with a declared
+``confidence`` that upper confidence limit of the quantile (parametric bootstrap: a fit to 10-30
+maxima is uncertain, and its point estimate falls short of the true quantile about half the
+time), fitted to the
 corner runs and to the others apart and the larger taken (validated with one fit on the mixed
 sample, the fast corners exceeded their zoh budget in 4 of 300 runs): a fresh run of
 the cell exceeds it with probability about ``exceedance`` if the fit holds, and validation on
@@ -43,8 +46,16 @@ MEASURES = {"zoh": "wbc_error_max_m", "impulse": "between_impulse_max_m_s",
 MIN_RUNS = 5
 
 
-def gumbel_budget(maxima: list[float], exceedance: float) -> dict[str, float]:
-    """The budget of one measure from its per-run maxima: max(largest, Gumbel quantile)."""
+def gumbel_budget(maxima: list[float], exceedance: float, confidence: float | None = None,
+                  seed: int = 0, samples: int | None = None) -> dict[str, float]:
+    """The budget of one measure from its per-run maxima: max(largest, Gumbel quantile).
+
+    The quantile is the (1 - exceedance) one of the Gumbel law fitted to ``maxima`` (maximum
+    likelihood). With ``confidence`` it is instead that upper confidence limit of the quantile,
+    by a parametric bootstrap (``samples``, default ``BOOTSTRAP``, draws of the fitted law of the
+    sample's size, each refitted; ``seed`` makes it reproducible): a fit to 10-30 maxima is
+    uncertain, and its point estimate under-states the tail about half the time.
+    """
     x = np.asarray([m for m in maxima if math.isfinite(m)], dtype=float)
     if x.size < MIN_RUNS:
         raise ValueError(f"runs: {x.size} usable runs in a cell; valid: at least {MIN_RUNS}")
@@ -53,13 +64,33 @@ def gumbel_budget(maxima: list[float], exceedance: float) -> dict[str, float]:
         return {"budget": largest, "largest": largest, "loc": largest, "scale": 0.0}
     loc, scale = stats.gumbel_r.fit(x)
     quantile = float(stats.gumbel_r.ppf(1.0 - exceedance, loc, scale))
-    return {"budget": max(largest, quantile), "largest": largest, "loc": float(loc),
-            "scale": float(scale), "quantile": quantile}
+    fit = {"largest": largest, "loc": float(loc), "scale": float(scale), "quantile": quantile}
+    if confidence is not None:
+        fit["quantile_point"] = quantile
+        quantile = fit["quantile"] = _quantile_ucl(x.size, loc, scale, exceedance, confidence,
+                                                   seed, samples or BOOTSTRAP)
+        fit["confidence"], fit["seed"] = confidence, seed
+    return {"budget": max(largest, quantile), **fit}
+
+
+BOOTSTRAP = 400
+
+
+def _quantile_ucl(n: int, loc: float, scale: float, exceedance: float, confidence: float,
+                  seed: int, samples: int) -> float:
+    """The ``confidence`` upper limit of the Gumbel (1 - exceedance) quantile fitted to n
+    maxima drawn from Gumbel(loc, scale): the parametric bootstrap's quantile of the refits."""
+    rng = np.random.default_rng(seed)
+    draws = stats.gumbel_r.rvs(loc, scale, size=(samples, n), random_state=rng)
+    refits = np.array([stats.gumbel_r.fit(d) for d in draws])
+    quantiles = stats.gumbel_r.ppf(1.0 - exceedance, refits[:, 0], refits[:, 1])
+    return float(np.quantile(quantiles, confidence))
 
 
 def cell_budgets(envelope: Envelope, rows: list[dict]) -> dict[str, dict]:
     """Each cell's budgets from the calibration campaign's rows (``results.parquet`` form)."""
     exceedance = float(envelope.calibration["exceedance"])
+    confidence = envelope.calibration.get("confidence")
     by_cell: dict[str, list[dict]] = defaultdict(list)
     for row in rows:
         if row["status"] != "ok" or row.get("fell"):
@@ -67,7 +98,8 @@ def cell_budgets(envelope: Envelope, rows: list[dict]) -> dict[str, dict]:
         by_cell[envelope.cell(float(row["tau"]), float(row["walk.speed"]))].append(row)
     cells = {}
     for key, members in sorted(by_cell.items()):
-        fits = {name: _stratified(envelope, members, col, exceedance)
+        fits = {name: _stratified(envelope, members, col, exceedance, confidence,
+                                  _seed(envelope, key, name))
                 for name, col in MEASURES.items()}
         cells[key] = {
             "zoh": fits["zoh"]["budget"], "impulse": fits["impulse"]["budget"],
@@ -110,15 +142,22 @@ def is_corner(envelope: Envelope, row: dict) -> bool:
     return all(row.get(k) is not None and abs(float(row[k]) - top) < 1e-12 for k, top in tops)
 
 
-def _stratified(envelope: Envelope, members: list[dict], col: str, exceedance: float) -> dict:
+def _seed(envelope: Envelope, key: str, measure: str) -> int:
+    """A bootstrap seed of its own for each cell and measure, from the calibration's seed."""
+    text = f"{envelope.calibration.get('seed', 0)}/{key}/{measure}"
+    return int.from_bytes(hashlib.sha256(text.encode()).digest()[:8], "little")
+
+
+def _stratified(envelope: Envelope, members: list[dict], col: str, exceedance: float,
+                confidence: float | None = None, seed: int = 0) -> dict:
     """The Gumbel budget of the corner runs and of the others, each fitted alone (the corners'
     maxima are another law: mixing them under-states its tail), the larger kept."""
     strata = [[r for r in members if is_corner(envelope, r)],
               [r for r in members if not is_corner(envelope, r)]]
-    fits = [gumbel_budget([float(r[col]) for r in rows], exceedance)
-            for rows in strata if len(rows) >= MIN_RUNS]
+    fits = [gumbel_budget([float(r[col]) for r in rows], exceedance, confidence, seed + i)
+            for i, rows in enumerate(strata) if len(rows) >= MIN_RUNS]
     if not fits:
-        return gumbel_budget([float(r[col]) for r in members], exceedance)
+        return gumbel_budget([float(r[col]) for r in members], exceedance, confidence, seed)
     best = max(fits, key=lambda f: f["budget"])
     return {**best, "largest": max(f["largest"] for f in fits),
             "strata": [len(rows) for rows in strata]}

@@ -42,7 +42,7 @@ def test_the_shipped_walks_are_inside_the_walking_envelope_and_standing_has_none
 @pytest.mark.parametrize(("changes", "message"), [
     ({"tau": 0.005}, r"tau: 0\.005 outside the certified one of 0\.01, 0\.02"),
     ({"walk.speed": 0.35}, r"walk\.speed: 0\.35 outside the certified \[-0\.3, 0\.3\]"),
-    ({"actuation.peak": 0.003}, r"actuation\.peak: 0\.003 outside the certified \[0, 0\.002\]"),
+    ({"actuation.peak": 0.003}, r"actuation\.peak: 0\.003 outside the certified \[0, 0\.001\]"),
     ({"walk.t_single": 0.6}, r"walk\.t_single: 0\.6 differs from the calibrated default 0\.8"),
     ({"certificate.wbc_budget": 0.001}, r"certificate\.wbc_budget: 0\.001 differs"),
     ({"gains.mode": "fixed"}, r"gains\.mode: 'fixed' outside the certified one of 'optimal'"),
@@ -100,7 +100,9 @@ def test_the_calibration_sample_fills_every_cell_and_runs_uncertified():
     assert {len(v) for v in per_cell.values()} == {envelope.calibration["runs_per_cell"]}
     assert campaign.uncertified
     # corners: some runs carry every magnitude at its top
-    assert any(sc.actuation.peak == 0.002 and sc.model_error.peak == 0.002
+    top = {k: envelope.certified[k].high for k in ("actuation.peak", "model_error.peak")}
+    assert any(sc.actuation.peak == top["actuation.peak"]
+               and sc.model_error.peak == top["model_error.peak"]
                and sc.delay.seconds == envelope.certified["delay.seconds"].high
                for sc in per_cell["tau=0.02,speed<=0.1"])
 
@@ -128,6 +130,52 @@ def test_a_gumbel_budget_covers_the_quantile_of_a_known_law_and_never_less_than_
     assert gumbel_budget([1.0] * 6, 1e-3)["budget"] == 1.0
     with pytest.raises(ValueError, match="at least 5"):
         gumbel_budget([1.0, 2.0, math.nan], 1e-3)
+
+
+def test_the_confidence_limit_covers_the_true_quantile_at_about_its_stated_rate():
+    """60 samples of 20 maxima from a known Gumbel law: the 90 % bootstrap limit of the 1e-4
+    quantile is at or above the true quantile in about 90 % of them (binomial, 60 trials: 3
+    standard deviations is 0.12), the point estimate in about half."""
+    rng = np.random.default_rng(3)
+    loc, scale, exceedance = 0.002, 0.0003, 1e-4
+    truth = stats.gumbel_r.ppf(1 - exceedance, loc, scale)
+    upper, point = [], []
+    for i in range(60):
+        maxima = list(stats.gumbel_r.rvs(loc, scale, size=20, random_state=rng))
+        fit = gumbel_budget(maxima, exceedance, confidence=0.9, seed=i, samples=200)
+        upper.append(fit["quantile"] >= truth)
+        point.append(fit["quantile_point"] >= truth)
+        assert fit["quantile"] >= fit["quantile_point"] and fit["budget"] >= fit["largest"]
+    assert 0.78 <= np.mean(upper) <= 1.0
+    assert 0.25 <= np.mean(point) <= 0.75
+    again = gumbel_budget(maxima, exceedance, confidence=0.9, seed=59, samples=200)
+    assert again["quantile"] == fit["quantile"]  # seeded: a refit reproduces the table
+
+
+@pytest.mark.parametrize(("key", "value"), [("exceedance", 0.0), ("exceedance", 0.7),
+                                            ("confidence", 1.0), ("confidence", "high")])
+def test_an_envelope_with_a_calibration_probability_out_of_range_is_refused(tmp_path, key,
+                                                                             value):
+    text = WALKING.read_text().replace(
+        "[calibration]\n", f"[calibration]\n{key} = {value!r}\n".replace("'", '"'), 1)
+    text = _drop_line(text, f"{key} = ", keep_first=True)
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(ScenarioError, match=f"calibration.{key}: .*valid: a number in"):
+        load_envelope(path)
+
+
+def _drop_line(text: str, prefix: str, keep_first: bool) -> str:
+    """``text`` without the lines starting with ``prefix`` (but the first, if ``keep_first``)."""
+    lines, seen = [], False
+    for line in text.splitlines(keepends=True):
+        if line.startswith(prefix):
+            if keep_first and not seen:
+                seen = True
+                lines.append(line)
+            continue
+        lines.append(line)
+    return "".join(lines)
 
 
 def test_cell_budgets_group_runs_by_cell_and_ignore_failed_runs():
@@ -221,7 +269,10 @@ def test_corner_runs_are_fitted_apart_and_the_larger_budget_kept():
     assert sum(is_corner(envelope, r) for r in rows) == 10
     cell = cell_budgets(envelope, rows)["tau=0.02,speed<=0.3"]
     corners = [r["wbc_error_max_m"] for r in rows if is_corner(envelope, r)]
-    assert cell["zoh"] == pytest.approx(gumbel_budget(corners, 1e-3)["budget"])
+    plan = envelope.calibration
+    corner_fit = gumbel_budget(corners, plan["exceedance"], plan["confidence"],
+                               cell["fits"]["zoh"]["seed"])
+    assert cell["zoh"] == pytest.approx(corner_fit["budget"])
     assert cell["zoh"] >= max(corners)
     assert cell["fits"]["zoh"]["strata"] == [10, 10]
 
