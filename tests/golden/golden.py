@@ -46,6 +46,10 @@ BOUNDWALK = [sys.executable, "-m", "scenarios.cli"]
 # and the catalogue walks moved to tau = 25 ms (the envelope no longer certifies 0.2 m/s at 20
 # ms): walk-5s and walk-all-disturbances-5s are new runs (0 violations, check exit 0, the 1 ms
 # check and the true CoP passed); stand-3s, lip-worst-case and the figures unchanged.
+# Re-recorded at the sixth TALOS calibration (budgets at the 90 % limit of the 1e-4 quantile) with
+# the catalogue walks at 1 mm errors and walk-all-disturbances at a 2 ms delay: walk-5s's pc bound
+# 32.3 -> 38.9 mm (its cell's zoh budget 4.1 -> 8.6 mm), walk-all-disturbances-5s's 48.7 ->
+# 47.1 mm; both passed, 0 violations; stand-3s, lip-worst-case and the figures unchanged.
 TOLERANCE = {"stand-3s": 1e-6, "walk-5s": 1e-6, "walk-all-disturbances-5s": 1e-6}
 # name -> (scenario file of today's catalogue, copied as it was, and the simulated time [s])
 RUNS = {
