@@ -27,6 +27,7 @@ An envelope's budget (``scenarios/envelopes/<name>.toml``), one cell per certifi
 class, is calibrated by a campaign over the envelope instead (``tools.envelope_budget``):
 
     python -m tools.calibrate --envelope talos_walking [--workers N] [--out DIR]
+    python -m tools.calibrate --envelope talos_walking --probe 'tau=0.01,speed<=0.1'
 """
 
 from __future__ import annotations
@@ -157,6 +158,32 @@ def calibrate_envelope(name: str, workers: int | None, out: Path | None) -> int:
     return 0
 
 
+def probe_cell(name: str, cell: str, workers: int | None, out: Path | None) -> int:
+    """Run one cell's calibration sample (an excluded cell too) and print its budgets and its
+    verdict at the envelope's corner; the budget file is not touched."""
+    from scenarios.campaign import run_campaign
+    from scenarios.campaign.plans import calibration_campaign
+    from scenarios.envelope import ENVELOPE_DIR, load_envelope
+    from tools.envelope_budget import cell_budgets, corner_check
+
+    envelope = load_envelope(ENVELOPE_DIR / f"{name}.toml")
+    campaign = calibration_campaign(envelope, f"probe-{name}", only=cell)
+    out = out or Path("logs") / f"probe-{name}-{cell.replace(',', '-').replace('<=', '')}"
+    result = run_campaign(campaign, out, workers=workers, figures=False)
+    budgets = cell_budgets(envelope, result.rows).get(cell)
+    if budgets is None:
+        print(f"probe {cell}: no usable run of {len(result.rows)}")
+        return 2
+    corner = corner_check(envelope, cell, budgets)
+    largest = budgets["fits"]["zoh"]["largest"]
+    print(f"probe {cell} of {envelope.name} ({budgets['runs']} runs, {out}): zoh budget "
+          f"{budgets['zoh'] * 1e3:.2f} mm (largest {largest * 1e3:.2f}), impulse "
+          f"{budgets['impulse'] * 1e3:.4f} mm s, w_perp {budgets['w_perp'] * 1e3:.4f} mm; at "
+          f"the corner the {corner['binding']} bound is {corner['pc_bound_m'] * 1e3:.1f} mm: "
+          + ("certifiable" if corner["certifiable"] else "NOT certifiable"))
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m tools.calibrate", description=__doc__.splitlines()[0]
@@ -170,11 +197,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--envelope", metavar="NAME",
                         help="calibrate the budget cells of scenarios/envelopes/NAME.toml by a "
                         "campaign over it (minutes to tens of minutes)")
+    parser.add_argument("--probe", metavar="CELL",
+                        help="with --envelope: run only CELL's sample (an excluded one too, e.g. "
+                        "'tau=0.01,speed<=0.1') and print its budgets and corner verdict; the "
+                        "budget file is not touched")
     parser.add_argument("--workers", type=int, help="local processes for --envelope (default: "
                         "all cores)")
     parser.add_argument("--out", type=Path, help="campaign directory for --envelope (default "
                         "logs/calibrate-NAME)")
     args = parser.parse_args(argv)
+    if args.probe and not args.envelope:
+        parser.error("--probe needs --envelope NAME")
+    if args.envelope and args.probe:
+        return probe_cell(args.envelope, args.probe, args.workers, args.out)
     if args.envelope:
         return calibrate_envelope(args.envelope, args.workers, args.out)
 

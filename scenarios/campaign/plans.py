@@ -90,10 +90,17 @@ def _base_fields(envelope: Envelope) -> dict:
     return {**envelope.applies, "record.rerun": False}
 
 
-def calibration_campaign(envelope: Envelope, name: str | None = None) -> Campaign:
+def calibration_campaign(envelope: Envelope, name: str | None = None,
+                         only: str | None = None) -> Campaign:
     """The calibration's campaign: ``runs_per_cell`` runs in every budget cell (tau x speed
-    class), each declaring the provisional budget and run uncertified (the budget it measures
-    does not exist yet)."""
+    class) not excluded, each declaring the provisional budget and run uncertified (the budget it
+    measures does not exist yet). ``only``: that one cell's sample, excluded or not (a probe of
+    whether it would certify; its draws are not the full campaign's)."""
+    if only is not None and only not in envelope.cells():
+        from scenarios.campaign.spec import CampaignError
+
+        raise CampaignError(f"cell: {only!r} is not a cell of {envelope.name}; valid: "
+                            f"{', '.join(envelope.cells())}")
     plan = envelope.calibration
     rng = np.random.default_rng(plan["seed"])
     duration = float(plan["duration"])
@@ -104,7 +111,9 @@ def calibration_campaign(envelope: Envelope, name: str | None = None) -> Campaig
     for tau in envelope.taus:
         low = max(speed.low, 0.0) if speed is not None else 0.0  # a class bounds |walk.speed|
         for top in envelope.speed_classes or (None,):
-            if envelope.is_excluded(tau, top or 0.0):
+            skip = (envelope.cell(tau, top or 0.0) != only) if only is not None \
+                else envelope.is_excluded(tau, top or 0.0)
+            if skip:
                 low = (top or 0.0) + 0.01
                 continue
             if top is not None:

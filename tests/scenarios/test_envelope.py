@@ -107,6 +107,17 @@ def test_the_calibration_sample_fills_every_cell_and_runs_uncertified():
                for sc in per_cell["tau=0.02,speed<=0.1"])
 
 
+def test_a_probe_samples_one_cell_even_an_excluded_one_and_names_the_valid_cells():
+    envelope = load_envelope(WALKING)
+    cell = "tau=0.01,speed<=0.1"
+    assert envelope.excluded.get(cell)
+    runs = expand(calibration_campaign(envelope, only=cell))
+    assert len(runs) == envelope.calibration["runs_per_cell"]
+    assert {envelope.cell(r.scenario.tau, r.scenario.walk.speed) for r in runs} == {cell}
+    with pytest.raises(CampaignError, match=r"cell: 'tau=0\.3' is not a cell .* valid: tau="):
+        calibration_campaign(envelope, only="tau=0.3")
+
+
 def test_the_validation_sample_is_inside_the_envelope_and_never_the_calibrations():
     envelope = load_envelope(WALKING)
     runs = expand(validation_campaign(envelope, runs=60))
