@@ -117,11 +117,12 @@ def swing_acc_ref(st, side: str, target, cfg) -> np.ndarray:
     a = np.empty(6)
     vel = st.vel[side]
     kp, kd = cfg.kp_swing, cfg.kd_swing
+    k_xy = kp * target.stiffness_xy if target.stiffness_xy != 1.0 else kp
     # the (3,) arithmetic in plain floats, in the same order (the same bits, ~4 us less a tick)
-    a[:3] = [ac + kp * (p - q) + kd * (w - v) for ac, p, q, w, v in zip(
-        np.asarray(target.acceleration, float).tolist(), np.asarray(target.position).tolist(),
-        st.pos[side].tolist(), np.asarray(target.velocity, float).tolist(),
-        vel[:3].tolist(), strict=True)]
+    a[:3] = [ac + k * (p - q) + kd * (w - v) for ac, k, p, q, w, v in zip(
+        np.asarray(target.acceleration, float).tolist(), (k_xy, k_xy, kp),
+        np.asarray(target.position).tolist(), st.pos[side].tolist(),
+        np.asarray(target.velocity, float).tolist(), vel[:3].tolist(), strict=True)]
     rot = st.rot[side]
     # no rotation: the identity's, R^T itself (I @ R^T is exact)
     error = pin.log3(rot.T if target.rotation is None else target.rotation @ rot.T)

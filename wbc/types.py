@@ -57,12 +57,18 @@ class WBCConfig:
 @dataclass(frozen=True)
 class SwingTarget:
     """Desired pose of a swing sole frame, world: position (3,) m, velocity (3,) m/s,
-    acceleration (3,) m/s^2 (feed-forward), rotation (3, 3) (None: flat, yaw 0)."""
+    acceleration (3,) m/s^2 (feed-forward), rotation (3, 3) (None: flat, yaw 0).
+
+    stiffness_xy in [0, 1] scales the position gain (WBCConfig.kp_swing) of the two horizontal
+    axes: 1 tracks the position, 0 only damps the horizontal velocity towards the target's (the
+    landing: the sole comes to rest horizontally before it meets the floor, wherever its
+    position error left it)."""
 
     position: np.ndarray
     velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))
     acceleration: np.ndarray = field(default_factory=lambda: np.zeros(3))
     rotation: np.ndarray | None = None
+    stiffness_xy: float = 1.0
 
 
 @dataclass(frozen=True)

@@ -39,7 +39,14 @@ def other(side: str) -> str:
 # not touched by the schedule keeps going down at LATE_SPEED, and is taken as landed LATE_MAX
 # after the schedule. The swing's horizontal motion ends at XY_FRACTION of it, so that the sole
 # descends its last centimetres vertically and meets the floor with no horizontal speed for
-# friction to stop (walk, 5 s: zoh 2.69 mm with XY_FRACTION 1, 1.13 mm with 0.85).
+# friction to stop (walk, 5 s: zoh 2.69 mm with XY_FRACTION 1, 1.13 mm with 0.85). The swing PD
+# still carried the tracking lag of the horizontal quintic (about 1 mm at its end) and closed it at
+# its slow rate, so the sole met the floor moving forward at 2-3 mm/s and the floor's friction
+# stopped it within a few ms: a -7..-15 N horizontal pulse on the robot, a realised cCoP 7-15 mm
+# off the input for 2-3 ms, then the rebound (walk, seed 11, tau 25 ms: 60 um s in the touch-down's
+# period). So once the quintic has ended, the horizontal position gain fades to 0 over XY_DAMP_S
+# and only the velocity is damped: the sole comes to rest (0.4-0.7 mm/s at contact) wherever the
+# lag left it (0.5 mm from the target); the MPC re-plans from the sole as it lands.
 # The swing ends at rest on the floor (LAND_SPEED = LAND_PRESS = 0). A soft landing at
 # LAND_SPEED 0.01-0.05 m/s, LAND_PRESS 0.3-1 mm (wbc.swing_trajectory) was measured worse on
 # TALOS at 0.2 m/s: the leg meets the stiff floor with 125-355 N in one step, and the zoh error of
@@ -56,6 +63,7 @@ LATE_MAX = 0.05  # s
 LOAD_S = 0.02  # s
 LATE_SPEED = 0.01  # m/s
 XY_FRACTION = 0.85  # the swing's horizontal motion ends at this fraction of it
+XY_DAMP_S = 0.02  # s: then the horizontal position gain fades to 0 over this (< 0: never)
 
 
 @dataclass
@@ -239,7 +247,14 @@ class WalkingGait:
         if late > 0.0 and LAND_SPEED == 0.0:  # a late touch-down: go down slowly until contact
             pos[2] -= LATE_SPEED * late
             vel[2] = -LATE_SPEED
-        return Contact(stance, {side: SwingTarget(pos, vel, smp.acceleration)})
+        # once the horizontal quintic has ended, its position gain fades out over XY_DAMP_S: the
+        # sole's horizontal speed is damped to rest before it meets the floor
+        since = t - self.t_lift - XY_FRACTION * T
+        stiffness = 1.0
+        if XY_DAMP_S >= 0.0 and since > 0.0:
+            stiffness = max(1.0 - since / XY_DAMP_S, 0.0) if XY_DAMP_S > 0.0 else 0.0
+        return Contact(stance, {side: SwingTarget(pos, vel, smp.acceleration,
+                                                  stiffness_xy=stiffness)})
 
     def _land(self, side: str, t: float, fz: float) -> None:
         self.landed[side] = t
