@@ -40,6 +40,8 @@ class RobotConfig:
         Coulomb friction is not in the Pinocchio model the WBC uses).
     armature: reflected rotor inertia, kg m^2, of every revolute joint the SRDF `rotor_params`
         (used when armature_from_srdf) does not give. Set identically in both models.
+    swing_gains: (kp 1/s^2, kd 1/s) of the whole-body controller's swing-sole task for this
+        robot, where its wbc.WBCConfig leaves them unset (None: wbc.types.SWING_GAINS).
     """
 
     name: str
@@ -52,6 +54,7 @@ class RobotConfig:
     keep_frictionloss: bool = False
     armature: float = 0.0
     armature_from_srdf: bool = False
+    swing_gains: tuple[float, float] | None = None
 
 
 # Measured cCoP convergence rate on the compliant ground, 1/s (tools.identify_gamma: a 2 cm
@@ -120,6 +123,12 @@ TALOS = RobotConfig(
     locked_joints=("gripper_left_joint", "gripper_right_joint"),
     # Rotor inertia 1e-5 kg m^2 x gear ratio 100^2 = 0.1 kg m^2 on every joint (SRDF rotor_params).
     armature_from_srdf=True,
+    # Swing PD stiffer than wbc.types.SWING_GAINS (critically damped at 25 rad/s, not 20): walk,
+    # 20 runs, median per-run impulse max 58 -> 20 um s, zoh 0.35 -> 0.34 mm. Its soles land 9-15
+    # ms before the scheduled double support (with 400 / 40 some landed up to 5 ms after it, into
+    # the MPC's cCoP step); a swing that only ends earlier did not reproduce the gain, so the
+    # mechanism is not isolated. G1 keeps the default (625 / 50 there: 22 -> 150 um s).
+    swing_gains=(625.0, 50.0),
     soles={
         "left": SoleConfig("leg_left_6_link", "left_sole_link", **_TALOS_SOLE),
         "right": SoleConfig("leg_right_6_link", "right_sole_link", **_TALOS_SOLE),

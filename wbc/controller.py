@@ -8,6 +8,7 @@ angular momentum are tasks on the same forces; trunk, swing sole and posture on 
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
@@ -17,7 +18,7 @@ from wbc import kernels, tasks
 from wbc.errors import WBCError
 from wbc.qp import ModeQP
 from wbc.state import WholeBodyState
-from wbc.types import SIDES, SwingTarget, WBCCommand, WBCConfig, WBCOutput
+from wbc.types import SIDES, SWING_GAINS, SwingTarget, WBCCommand, WBCConfig, WBCOutput
 
 FAST_PATH = "FAST_PATH"  # WBCOutput.qp_status of a tick solved by wbc.kkt (no ProxQP call)
 ACTIVE_SET = "ACTIVE_SET"  # solved by wbc.kkt with the last ProxQP solution's active rows
@@ -38,7 +39,8 @@ _MODE_KEYS = {**{k: k for k in (SIDES, SIDES[:1], SIDES[1:])}, SIDES[::-1]: SIDE
 
 
 class WholeBodyController:
-    """Whole-body QP controller of `robot` (a robots.Robot), run at every MuJoCo step.
+    """Whole-body QP controller of `robot` (a robots.Robot), run at every MuJoCo step (config
+    None: WBCConfig(); its unset swing gains are the robot's, robots.RobotConfig.swing_gains).
 
     Usage: out = controller.step(WBCCommand(p_c_cmd=...)); robot.mj_data.ctrl[:] = out.tau.
     `fast_path` counts the ticks whose equality-constrained optimum held every inequality (the
@@ -53,7 +55,7 @@ class WholeBodyController:
     """
 
     def __init__(self, robot, config: WBCConfig | None = None):
-        self.robot, self.cfg = robot, config or WBCConfig()
+        self.robot, self.cfg = robot, _resolved(config or WBCConfig(), robot)
         self.st = WholeBodyState(robot)
         pm = robot.pin_model
         self.nv, self.nu = pm.nv, robot.mj_model.nu
@@ -329,6 +331,17 @@ class WholeBodyController:
             if s not in key:
                 self._hold[s] = SwingTarget(self.st.pos[s].copy(), rotation=self.st.rot[s].copy())
         self._stance_prev = key
+
+
+def _resolved(cfg: WBCConfig, robot) -> WBCConfig:
+    """cfg with its unset swing gains taken from the robot (robots.RobotConfig.swing_gains),
+    else from wbc.types.SWING_GAINS."""
+    if cfg.kp_swing is not None and cfg.kd_swing is not None:
+        return cfg
+    own = getattr(getattr(robot, "config", None), "swing_gains", None) or SWING_GAINS
+    return dataclasses.replace(
+        cfg, kp_swing=float(own[0]) if cfg.kp_swing is None else cfg.kp_swing,
+        kd_swing=float(own[1]) if cfg.kd_swing is None else cfg.kd_swing)
 
 
 def _base_rotation(q_pin: np.ndarray) -> np.ndarray:

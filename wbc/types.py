@@ -11,6 +11,9 @@ from controller.walking.schedule import FEET
 SIDES = FEET  # the soles, in the order of every table of ours (one definition: the schedule's)
 
 
+SWING_GAINS = (400.0, 40.0)  # (kp 1/s^2, kd 1/s) of the swing task of a robot that has none
+
+
 @dataclass(frozen=True)
 class WBCConfig:
     """Weights, gains, contact model and solver settings of the whole-body QP.
@@ -21,7 +24,8 @@ class WBCConfig:
     Task weights (residuals in m/s^2 or rad/s^2; force tasks divided by the mass): w_com_xy the
     cCoP task (eq. 3.9), w_com_z height, w_angmom centroidal angular momentum rate, w_base trunk
     orientation, w_swing swing sole 6D, w_posture joints, w_reg_vdot / w_reg_f regularisation.
-    Gains: kp 1/s^2, kd 1/s; k_angmom 1/s (L' = -k_angmom L).
+    Gains: kp 1/s^2, kd 1/s; k_angmom 1/s (L' = -k_angmom L). kp_swing, kd_swing None: the
+    robot's own (robots.RobotConfig.swing_gains), else SWING_GAINS; the controller resolves them.
     Solver: ProxQP dense eps_abs, eps_rel, max_iter; compiled: fill the QP with the numba
     kernels of wbc.kernels (False: the numpy reference build).
     """
@@ -43,8 +47,8 @@ class WBCConfig:
     k_angmom: float = 10.0
     kp_base: float = 100.0
     kd_base: float = 20.0
-    kp_swing: float = 400.0
-    kd_swing: float = 40.0
+    kp_swing: float | None = None
+    kd_swing: float | None = None
     kp_posture: float = 25.0
     kd_posture: float = 10.0
     eps_abs: float = 1e-6
