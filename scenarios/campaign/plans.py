@@ -13,6 +13,7 @@ is the envelope's family with the fields of the catalogue's ``walk`` left at the
 
 from __future__ import annotations
 
+import hashlib
 import math
 
 import numpy as np
@@ -90,19 +91,26 @@ def _base_fields(envelope: Envelope) -> dict:
     return {**envelope.applies, "record.rerun": False}
 
 
+def _cell_rng(seed: int, cell: str) -> np.random.Generator:
+    """The generator of one calibration cell: the plan's seed and the cell's name."""
+    digest = hashlib.sha256(cell.encode()).digest()
+    return np.random.default_rng([int(seed), int.from_bytes(digest[:8], "little")])
+
+
 def calibration_campaign(envelope: Envelope, name: str | None = None,
                          only: str | None = None) -> Campaign:
     """The calibration's campaign: ``runs_per_cell`` runs in every budget cell (tau x speed
     class) not excluded, each declaring the provisional budget and run uncertified (the budget it
-    measures does not exist yet). ``only``: that one cell's sample, excluded or not (a probe of
-    whether it would certify; its draws are not the full campaign's)."""
+    measures does not exist yet). Each cell draws from its own generator (the plan's seed and
+    the cell's name), so excluding a cell or probing one leaves every other cell's sample as it
+    was. ``only``: that one cell's sample, excluded or not (a probe of whether it would
+    certify: the very runs a calibration of that cell would make)."""
     if only is not None and only not in envelope.cells():
         from scenarios.campaign.spec import CampaignError
 
         raise CampaignError(f"cell: {only!r} is not a cell of {envelope.name}; valid: "
                             f"{', '.join(envelope.cells())}")
     plan = envelope.calibration
-    rng = np.random.default_rng(plan["seed"])
     duration = float(plan["duration"])
     # the corners set a cell's largest errors: the calibration may sample them more often
     every = int(plan.get("corner_every", CORNER_EVERY))
@@ -116,6 +124,7 @@ def calibration_campaign(envelope: Envelope, name: str | None = None,
             if skip:
                 low = (top or 0.0) + 0.01
                 continue
+            rng = _cell_rng(plan["seed"], envelope.cell(tau, top or 0.0))
             if top is not None:
                 cell_limit = Limit(low, min(top, max(speed.high, -speed.low)))
                 low = top + 0.01

@@ -2,6 +2,7 @@
 calibration and validation samples stay inside it and never share a seed; a cell's budget
 follows the spread of its per-run maxima."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -42,7 +43,7 @@ def test_the_shipped_walks_are_inside_the_walking_envelope_and_standing_has_none
 @pytest.mark.parametrize(("changes", "message"), [
     ({"tau": 0.005}, r"tau: 0\.005 outside the certified one of 0\.01, 0\.02"),
     ({"walk.speed": 0.35}, r"walk\.speed: 0\.35 outside the certified \[-0\.3, 0\.3\]"),
-    ({"actuation.peak": 0.003}, r"actuation\.peak: 0\.003 outside the certified \[0, 0\.001\]"),
+    ({"actuation.peak": 0.003}, r"actuation\.peak: 0\.003 outside the certified \[0, 0\.002\]"),
     ({"walk.t_single": 0.6}, r"walk\.t_single: 0\.6 differs from the calibrated default 0\.8"),
     ({"certificate.wbc_budget": 0.001}, r"certificate\.wbc_budget: 0\.001 differs"),
     ({"gains.mode": "fixed"}, r"gains\.mode: 'fixed' outside the certified one of 'optimal'"),
@@ -116,6 +117,17 @@ def test_a_probe_samples_one_cell_even_an_excluded_one_and_names_the_valid_cells
     assert {envelope.cell(r.scenario.tau, r.scenario.walk.speed) for r in runs} == {cell}
     with pytest.raises(CampaignError, match=r"cell: 'tau=0\.3' is not a cell .* valid: tau="):
         calibration_campaign(envelope, only="tau=0.3")
+
+
+def test_each_cell_draws_its_own_sample_so_a_probe_or_an_exclusion_moves_no_other_cell():
+    envelope = load_envelope(WALKING)
+    full = {r.run_id: r for r in expand(calibration_campaign(envelope))}
+    cell = next(c for c in envelope.cells() if c not in envelope.excluded)
+    probe = {r.run_id for r in expand(calibration_campaign(envelope, only=cell))}
+    assert probe <= set(full)  # the probe's runs are the calibration's runs of that cell
+    fewer = dataclasses.replace(envelope, excluded={**envelope.excluded, cell: "test"})
+    rest = {r.run_id for r in expand(calibration_campaign(fewer))}
+    assert rest == set(full) - probe
 
 
 def test_the_validation_sample_is_inside_the_envelope_and_never_the_calibrations():

@@ -225,7 +225,7 @@ def test_an_emergency_stop_late_in_the_walks_last_step_comes_to_rest(tmp_path):
     step the walk never took, and the MPC went infeasible (errors 10-60x their bounds)."""
     out = tmp_path / "late-stop"
     summary = run(short("walk", 3.0, **{"walk.steps": 1, "walk.stop_at": 1.22,
-                                         "delay.seconds": 0.002, "record.rerun": False}),
+                                         "delay.seconds": 0.01, "record.rerun": False}),
                   out, quiet=True)
     assert summary["solver_failures"] == {"wbc": 0, "mpc": 0}, summary["solver_failures"]
     assert summary["passed"] and not summary["fell"] and summary["at_rest"]["dcm_in_support"]
