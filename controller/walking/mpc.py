@@ -216,6 +216,13 @@ class RobustWalkingMPC(QPAssembly):
         other foot (v_cmd = 0), where it can. The foot in the air then lands where planned: moving
         its target mid-swing jumps the swing reference and slams the sole into the floor.
 
+        A stop before the first step whose next plan (the first t_mpc grid instant after it) is
+        the last one before the first lift-off takes that first step as its last:
+        the weight shift towards the first stance foot is then almost done, and cancelling it
+        makes the plan's cCoP jump back across the feet (measured on TALOS, tau 25 ms: a
+        realised-input error of 2.53 mm at that plan, against 0.08-0.13 mm for a stop acting at
+        any other plan before the lift-off; G1: an 88 mm jump).
+
         A second stop changes nothing: the first one's last step stands. (The walk's own end is
         a stop at its last lift-off; an emergency stop later in that step used to add a step the
         walk never takes, and the MPC went infeasible: 5 of 540 envelope runs.)"""
@@ -224,7 +231,9 @@ class RobustWalkingMPC(QPAssembly):
         self.stopped = True
         self.v_cmd = np.zeros(2)
         ph = self.timing.phase_at(t)
-        if ph.kind == "stand":
+        if ph.kind == "stand" and self._weight_shift_under_way(t):
+            self.timing.stop_step = 0  # the first step is the last
+        elif ph.kind == "stand":
             self.timing.t_start = math.inf
         elif ph.kind == "single" and ph.s < STOP_LATE:
             self.timing.stop_step = ph.step
@@ -233,6 +242,14 @@ class RobustWalkingMPC(QPAssembly):
             if ph.kind == "single":  # the foot in the air lands where planned (no target jump)
                 self._freeze_step = ph.step
 
+
+    def _weight_shift_under_way(self, t: float) -> bool:
+        """True when the first MPC grid instant after ``t`` [s] is within one t_mpc of the first
+        lift-off (the plan that would cancel the walk acts on an almost shifted DCM). After, not
+        at: a stop asked at a grid instant acts at the next plan on MuJoCo, which solves first."""
+        t_mpc, t_start = self.config.t_mpc, self.timing.t_start
+        k = math.floor((t - t_start) / t_mpc + 1e-9) + 1
+        return t_start - (t_start + k * t_mpc) <= t_mpc + 1e-9
 
     # ---------------------------------------------------------------- solve
     def solve(

@@ -29,3 +29,20 @@ def test_a_second_stop_keeps_the_first_ones_last_step():
     alone = mpc()
     alone.stop(late)  # alone, a late stop does take one more step
     assert alone.timing.stop_step == 1
+
+
+def test_a_stop_before_the_first_step_takes_it_only_once_the_weight_shift_is_nearly_done():
+    """A stop whose next plan is the last before the first lift-off (the plan at t_start -
+    t_mpc = 0.4 s: any stop in [0.3, 0.4)) walks that step and stops, and so does one later; an
+    earlier one cancels the walk."""
+    t_mpc = WALK.t_mpc
+    cancel, step = None, 0
+    for t, steps in ((0.0, cancel), (WALK.t_start - 2 * t_mpc - 0.02, cancel),
+                     (WALK.t_start - 2 * t_mpc, step), (WALK.t_start - t_mpc - 0.02, step),
+                     (WALK.t_start - t_mpc, step), (WALK.t_start - 0.02, step)):
+        walk = mpc()
+        walk.stop(t)
+        if steps is cancel:
+            assert walk.timing.t_start == float("inf") and walk.timing.stop_step is None, t
+        else:
+            assert walk.timing.stop_step == steps and walk.timing.t_start == WALK.t_start, t
