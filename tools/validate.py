@@ -32,6 +32,17 @@ def _max(rows: list[dict], key: str) -> float:
     return max(finite) if finite else math.nan
 
 
+# a run whose realised zoh WBC error passes its calibrated budget by more than this (relative)
+# contradicts the calibration's claim (exceeded once in 10^4 runs) even where |u^| <= u_peak held
+BUDGET_RTOL = 1e-9
+
+
+def _excesses(rows: list[dict], num: str, den: str) -> int:
+    """Runs whose ``num`` passes their own ``den`` (a calibrated budget)."""
+    return sum(1 for r in rows if r.get(num) is not None and r.get(den)
+               and float(r[num]) > float(r[den]) * (1 + BUDGET_RTOL))
+
+
 def _ratio(rows: list[dict], num: str, den: str) -> float:
     ratios = [float(r[num]) / float(r[den]) for r in rows
               if r.get(num) is not None and r.get(den) and math.isfinite(float(r[num]))]
@@ -53,15 +64,19 @@ def verdict(summary: dict, rows: list[dict]) -> dict[str, Any]:
         "wbc_error_max_ratio": _ratio(rows, "wbc_error_max_m", "wbc_budget_m"),
         "impulse_max_ratio": _ratio(rows, "between_impulse_max_m_s", "between_impulse_m_s"),
         "w_perp_max_ratio": _ratio(rows, "w_perp_max_m", "w_perp_peak_m"),
+        "zoh_budget_excesses": _excesses(rows, "wbc_error_max_m", "wbc_budget_m"),
         "utilisation": summary["utilisation"],
         "between_utilisation": summary["between_utilisation"],
     }
     not_ok = sum(n for s, n in status.items() if s != "ok")
+    # the impulse and orthogonal-residual budgets are the check's own assumptions (an excess is
+    # an assumption violation); the zoh budget is one part of u_peak, so it is counted here
     out["passed"] = (not_ok == 0 and out["fell"] == 0 and out["uncertified"] == 0
                      and out["between_checked"] == out["runs"]
                      and not any(out[k] for k in ("bound_violations", "assumption_violations",
                                                   "between_violations",
-                                                  "between_assumption_violations")))
+                                                  "between_assumption_violations",
+                                                  "zoh_budget_excesses")))
     return out
 
 
@@ -76,7 +91,8 @@ def _print(result: dict, name: str) -> None:
           f"{result['between_assumption_violations']}")
     print(f"  largest realised WBC error {result['wbc_error_max_m'] * 1e3:.2f} mm; largest "
           f"ratio to budget: zoh {result['wbc_error_max_ratio']:.2f}, impulse "
-          f"{result['impulse_max_ratio']:.2f}, w_perp {result['w_perp_max_ratio']:.2f}")
+          f"{result['impulse_max_ratio']:.2f}, w_perp {result['w_perp_max_ratio']:.2f}; runs "
+          f"past their zoh budget {result['zoh_budget_excesses']}")
     print(f"  {'variable':10s} {'median':>8s} {'max':>8s} {'between median':>15s} "
           f"{'between max':>12s}   (utilisation: |error| / bound)")
     for key, stats in result["utilisation"].items():

@@ -33,12 +33,27 @@ def test_the_ci_sample_of_the_envelope_has_no_violation_and_no_fall(ci_sample):
 
 
 def test_the_ci_sample_measures_what_the_budgets_cover(ci_sample):
-    """The 1 ms check's impulse and the residual orthogonal to B stay within their calibrated
-    budgets (ratio <= 1; the check counts an excess as an assumption violation); the zoh part of
-    the WBC budget is measured and reported (on the 300-run validation it was exceeded in 4 runs,
-    up to 1.64x, while |u^| <= u_peak held: README, issue 14), and every bound has figures."""
+    """The 1 ms check's impulse, the residual orthogonal to B and the zoh part of the WBC budget
+    stay within their calibrated budgets (ratio <= 1: the check counts the first two's excess as
+    an assumption violation, the validation the third's), and every bound has figures."""
     result, _ = ci_sample
-    for ratio in ("impulse_max_ratio", "w_perp_max_ratio"):
+    for ratio in ("impulse_max_ratio", "w_perp_max_ratio", "wbc_error_max_ratio"):
         assert 0.0 < result[ratio] <= 1.0, (ratio, result[ratio])
-    assert result["wbc_error_max_ratio"] > 0.0
+    assert result["zoh_budget_excesses"] == 0
     assert {"pc_x", "pc_y", "xi_x", "xi_y"} <= set(result["utilisation"])
+
+
+def test_a_run_past_its_zoh_budget_fails_the_validation_though_u_peak_held():
+    """Seed 7038 had one run at 1.03x its cell's zoh budget with |u^| <= u_peak: the
+    calibration's claim failed, so the validation must."""
+    summary = {"runs": 2, "status": {"ok": 2}, "fell": 0, "bound_violations": 0,
+               "assumption_violations": 0, "between_checked": 2, "between_violations": 0,
+               "between_assumption_violations": 0, "utilisation": {}, "between_utilisation": {}}
+    row = {"status": "ok", "envelope_certified": True, "wbc_error_max_m": 0.002,
+           "wbc_budget_m": 0.00266, "between_impulse_max_m_s": 1e-4, "between_impulse_m_s": 2e-4,
+           "w_perp_max_m": 1e-5, "w_perp_peak_m": 2e-5}
+    assert validate.verdict(summary, [row, row])["passed"]
+    past = {**row, "wbc_error_max_m": 0.00274}
+    result = validate.verdict(summary, [row, past])
+    assert result["zoh_budget_excesses"] == 1 and not result["passed"]
+    assert result["wbc_error_max_ratio"] == pytest.approx(0.00274 / 0.00266)
