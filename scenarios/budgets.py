@@ -134,16 +134,15 @@ def envelope_budget(envelope, scenario: Scenario) -> WBCBudget:
                             f"calibrated for another declaration of it (its family, limits or "
                             f"calibration plan changed since); re-measure it with {hint}")
     speed = scenario.walk.speed if scenario.walk.enabled else 0.0
+    own = envelope.cells()
     key = envelope.cell(min(envelope.taus, key=lambda t: (abs(t - scenario.tau), t)), speed)
-    if key not in table["cells"]:
+    calibrated = [k for k in table["cells"] if k in own]
+    if key not in table["cells"] and calibrated:
         # an uncertified run (a tau outside, or an excluded cell the calibration skipped) takes
         # the nearest calibrated cell: tau first, then the speed class
-        own = envelope.cells()
-        calibrated = [k for k in table["cells"] if k in own]
-        if calibrated:
-            key = min(calibrated, key=lambda k: (abs(own[k][0] - scenario.tau),
-                                                 abs(own[k][1] - abs(speed))))
-    tau = envelope.cells().get(key, (scenario.tau, 0.0))[0]
+        key = min(calibrated, key=lambda k: (abs(own[k][0] - scenario.tau),
+                                             abs(own[k][1] - abs(speed))))
+    tau = own.get(key, (scenario.tau, 0.0))[0]
     cell = table["cells"].get(key)
     if cell is None:
         raise ScenarioError(f"tau: no calibrated cell {key!r} in envelope {envelope.name!r}; "

@@ -10,7 +10,6 @@ interrupted, crashed, killed or cut run is incomplete, unless its ticks already 
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,7 +23,7 @@ from scenarios.runlog.mcap import STATUS_TOPIC, McapContents, read_contents
 from scenarios.runlog.rundir import final_dir
 from scenarios.runlog.series import unit_of
 from scenarios.runlog.ticks import FEEDBACK_TOPIC, FeedbackTick, axis_arrays, read_feedback
-from scenarios.runner import SCENARIO_METADATA, source_bounds
+from scenarios.runner import SCENARIO_METADATA, source_bounds, with_wbc_budget
 from scenarios.spec import AXES
 
 __all__ = ["CheckResult", "DamagedLogError", "IncompleteLogError", "LogMismatchError",
@@ -88,11 +87,8 @@ def recomputed_certificate(sc) -> Certificate:
     model = CoMModel(sc.model, sc.omega, sc.gamma if sc.model == "pdxp" else None)
     gains = Gains(sc.gains.k, sc.gains.lam)
     declared = sc.certificate
-    # the within-period variation the run allowed (runner.certify): the Smith predictor's miss
-    # of it is part of u_peak when there is a delay
-    sources = dataclasses.replace(source_bounds(sc, model), extra_u_peak=declared.wbc_budget,
-                                  u_deviation=2.0 * (declared.wbc_instantaneous or 0.0),
-                                  u_impulse=declared.wbc_impulse or 0.0)
+    sources = with_wbc_budget(source_bounds(sc, model), declared.wbc_budget,
+                              declared.wbc_instantaneous, declared.wbc_impulse)
     return make_certificate(model, sc.tau, gains, sources, declared.w_perp)
 
 

@@ -128,6 +128,16 @@ def wbc_variation(scenario: Scenario,
     return inst, impulse
 
 
+def with_wbc_budget(sources: SourceBounds, zoh: float | None, instantaneous: float | None,
+                    impulse: float | None) -> SourceBounds:
+    """``sources`` with the WBC's budget: its zoh part [m] added to u_peak (extra_u_peak), and
+    the within-period variation the 1 ms check allows (2 x the instantaneous error [m], or the
+    impulse over a period [m s]), whose miss by the Smith predictor enters u_peak and the MPC's
+    initial set (None: none)."""
+    return dataclasses.replace(sources, extra_u_peak=zoh,
+                               u_deviation=2.0 * (instantaneous or 0.0), u_impulse=impulse or 0.0)
+
+
 def certify(scenario: Scenario, w_perp_peak: float = LINEAR_W_PERP,
             budget: WBCBudget | None = None) -> tuple[CoMModel, SourceBounds, Certificate]:
     """The model, the declared sources (the WBC budget in ``extra_u_peak``) and the certificate
@@ -143,10 +153,7 @@ def certify(scenario: Scenario, w_perp_peak: float = LINEAR_W_PERP,
     if declared.wbc_budget is not None:
         zoh = declared.wbc_budget
     inst, impulse = wbc_variation(scenario, budget if mujoco_plant else None)
-    # the within-period variation the 1 ms check allows (2 x the instantaneous budget, or the
-    # impulse): the Smith predictor's miss of it enters u_peak and the MPC's initial set
-    sources = dataclasses.replace(sources, extra_u_peak=zoh, u_deviation=2.0 * (inst or 0.0),
-                                  u_impulse=impulse or 0.0)
+    sources = with_wbc_budget(sources, zoh, inst, impulse)
     # the calibrations measure the residual at their own tau only; at another tau the bound
     # derived from the instantaneous error (it grows with tau, and with the gains) is declared
     # if larger

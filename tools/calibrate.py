@@ -208,7 +208,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.probe and not args.envelope:
         parser.error("--probe needs --envelope NAME")
-    if args.envelope and args.probe:
+    if args.probe:
         return probe_cell(args.envelope, args.probe, args.workers, args.out)
     if args.envelope:
         return calibrate_envelope(args.envelope, args.workers, args.out)

@@ -144,8 +144,9 @@ def is_corner(envelope: Envelope, row: dict) -> bool:
 
 def _seed(envelope: Envelope, key: str, measure: str) -> int:
     """A bootstrap seed of its own for each cell and measure, from the calibration's seed."""
-    text = f"{envelope.calibration.get('seed', 0)}/{key}/{measure}"
-    return int.from_bytes(hashlib.sha256(text.encode()).digest()[:8], "little")
+    from scenarios.campaign.plans import text_seed
+
+    return text_seed(f"{envelope.calibration.get('seed', 0)}/{key}/{measure}")
 
 
 def _stratified(envelope: Envelope, members: list[dict], col: str, exceedance: float,

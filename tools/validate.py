@@ -37,15 +37,14 @@ def _max(rows: list[dict], key: str) -> float:
 BUDGET_RTOL = 1e-9
 
 
-def _excesses(rows: list[dict], num: str, den: str) -> int:
-    """Runs whose ``num`` passes their own ``den`` (a calibrated budget)."""
-    return sum(1 for r in rows if r.get(num) is not None and r.get(den)
-               and float(r[num]) > float(r[den]) * (1 + BUDGET_RTOL))
+def _ratios(rows: list[dict], num: str, den: str) -> list[float]:
+    """Each run's ``num`` over its own ``den`` (a calibrated budget), where both are known."""
+    return [float(r[num]) / float(r[den]) for r in rows
+            if r.get(num) is not None and r.get(den) and math.isfinite(float(r[num]))]
 
 
 def _ratio(rows: list[dict], num: str, den: str) -> float:
-    ratios = [float(r[num]) / float(r[den]) for r in rows
-              if r.get(num) is not None and r.get(den) and math.isfinite(float(r[num]))]
+    ratios = _ratios(rows, num, den)
     return max(ratios) if ratios else math.nan
 
 
@@ -64,7 +63,8 @@ def verdict(summary: dict, rows: list[dict]) -> dict[str, Any]:
         "wbc_error_max_ratio": _ratio(rows, "wbc_error_max_m", "wbc_budget_m"),
         "impulse_max_ratio": _ratio(rows, "between_impulse_max_m_s", "between_impulse_m_s"),
         "w_perp_max_ratio": _ratio(rows, "w_perp_max_m", "w_perp_peak_m"),
-        "zoh_budget_excesses": _excesses(rows, "wbc_error_max_m", "wbc_budget_m"),
+        "zoh_budget_excesses": sum(ratio > 1.0 + BUDGET_RTOL for ratio in _ratios(
+            rows, "wbc_error_max_m", "wbc_budget_m")),
         "utilisation": summary["utilisation"],
         "between_utilisation": summary["between_utilisation"],
     }

@@ -117,7 +117,7 @@ def swing_acc_ref(st, side: str, target, cfg) -> np.ndarray:
     a = np.empty(6)
     vel = st.vel[side]
     kp, kd = cfg.kp_swing, cfg.kd_swing
-    k_xy = kp * target.stiffness_xy if target.stiffness_xy != 1.0 else kp
+    k_xy = kp * target.stiffness_xy  # x 1.0 is exact: a full-stiffness swing keeps its bits
     # the (3,) arithmetic in plain floats, in the same order (the same bits, ~4 us less a tick)
     a[:3] = [ac + k * (p - q) + kd * (w - v) for ac, k, p, q, w, v in zip(
         np.asarray(target.acceleration, float).tolist(), (k_xy, k_xy, kp),

@@ -242,14 +242,12 @@ class RobustWalkingMPC(QPAssembly):
             if ph.kind == "single":  # the foot in the air lands where planned (no target jump)
                 self._freeze_step = ph.step
 
-
     def _weight_shift_under_way(self, t: float) -> bool:
         """True when the first MPC grid instant after ``t`` [s] is within one t_mpc of the first
-        lift-off (the plan that would cancel the walk acts on an almost shifted DCM). After, not
-        at: a stop asked at a grid instant acts at the next plan on MuJoCo, which solves first."""
-        t_mpc, t_start = self.config.t_mpc, self.timing.t_start
-        k = math.floor((t - t_start) / t_mpc + 1e-9) + 1
-        return t_start - (t_start + k * t_mpc) <= t_mpc + 1e-9
+        lift-off, i.e. t >= t_start - 2 t_mpc (the plan that would cancel the walk acts on an
+        almost shifted DCM). After, not at: a stop asked at a grid instant acts at the next plan
+        on MuJoCo, which solves first."""
+        return t >= self.timing.t_start - 2.0 * self.config.t_mpc - 1e-9
 
     # ---------------------------------------------------------------- solve
     def solve(

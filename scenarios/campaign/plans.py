@@ -91,10 +91,15 @@ def _base_fields(envelope: Envelope) -> dict:
     return {**envelope.applies, "record.rerun": False}
 
 
+def text_seed(text: str) -> int:
+    """A 64-bit seed named by ``text`` (the first 8 bytes of its sha256): stable across
+    processes and versions, unlike hash()."""
+    return int.from_bytes(hashlib.sha256(text.encode()).digest()[:8], "little")
+
+
 def _cell_rng(seed: int, cell: str) -> np.random.Generator:
     """The generator of one calibration cell: the plan's seed and the cell's name."""
-    digest = hashlib.sha256(cell.encode()).digest()
-    return np.random.default_rng([int(seed), int.from_bytes(digest[:8], "little")])
+    return np.random.default_rng([int(seed), text_seed(cell)])
 
 
 def calibration_campaign(envelope: Envelope, name: str | None = None,
@@ -119,12 +124,11 @@ def calibration_campaign(envelope: Envelope, name: str | None = None,
     for tau in envelope.taus:
         low = max(speed.low, 0.0) if speed is not None else 0.0  # a class bounds |walk.speed|
         for top in envelope.speed_classes or (None,):
-            skip = (envelope.cell(tau, top or 0.0) != only) if only is not None \
-                else envelope.is_excluded(tau, top or 0.0)
-            if skip:
+            key = envelope.cell(tau, top or 0.0)
+            if (key != only) if only is not None else (key in envelope.excluded):
                 low = (top or 0.0) + 0.01
                 continue
-            rng = _cell_rng(plan["seed"], envelope.cell(tau, top or 0.0))
+            rng = _cell_rng(plan["seed"], key)
             if top is not None:
                 cell_limit = Limit(low, min(top, max(speed.high, -speed.low)))
                 low = top + 0.01

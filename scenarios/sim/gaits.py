@@ -63,7 +63,7 @@ LATE_MAX = 0.05  # s
 LOAD_S = 0.02  # s
 LATE_SPEED = 0.01  # m/s
 XY_FRACTION = 0.85  # the swing's horizontal motion ends at this fraction of it
-XY_DAMP_S = 0.02  # s: then the horizontal position gain fades to 0 over this (< 0: never)
+XY_DAMP_S = 0.02  # s (> 0): then the horizontal position gain fades to 0 over this
 
 
 @dataclass
@@ -250,9 +250,7 @@ class WalkingGait:
         # once the horizontal quintic has ended, its position gain fades out over XY_DAMP_S: the
         # sole's horizontal speed is damped to rest before it meets the floor
         since = t - self.t_lift - XY_FRACTION * T
-        stiffness = 1.0
-        if XY_DAMP_S >= 0.0 and since > 0.0:
-            stiffness = max(1.0 - since / XY_DAMP_S, 0.0) if XY_DAMP_S > 0.0 else 0.0
+        stiffness = min(max(1.0 - since / XY_DAMP_S, 0.0), 1.0)
         return Contact(stance, {side: SwingTarget(pos, vel, smp.acceleration,
                                                   stiffness_xy=stiffness)})
 

@@ -3,7 +3,9 @@ calibration and validation samples stay inside it and never share a seed; a cell
 follows the spread of its per-run maxima."""
 
 import dataclasses
+import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -179,26 +181,12 @@ def test_the_confidence_limit_covers_the_true_quantile_at_about_its_stated_rate(
                                             ("confidence", 1.0), ("confidence", "high")])
 def test_an_envelope_with_a_calibration_probability_out_of_range_is_refused(tmp_path, key,
                                                                              value):
-    text = WALKING.read_text().replace(
-        "[calibration]\n", f"[calibration]\n{key} = {value!r}\n".replace("'", '"'), 1)
-    text = _drop_line(text, f"{key} = ", keep_first=True)
+    text = re.sub(rf"^{key} = .*$", f"{key} = {json.dumps(value)}", WALKING.read_text(),
+                  count=1, flags=re.M)
     path = tmp_path / "bad.toml"
     path.write_text(text)
     with pytest.raises(ScenarioError, match=f"calibration.{key}: .*valid: a number in"):
         load_envelope(path)
-
-
-def _drop_line(text: str, prefix: str, keep_first: bool) -> str:
-    """``text`` without the lines starting with ``prefix`` (but the first, if ``keep_first``)."""
-    lines, seen = [], False
-    for line in text.splitlines(keepends=True):
-        if line.startswith(prefix):
-            if keep_first and not seen:
-                seen = True
-                lines.append(line)
-            continue
-        lines.append(line)
-    return "".join(lines)
 
 
 def test_cell_budgets_group_runs_by_cell_and_ignore_failed_runs():
