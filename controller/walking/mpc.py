@@ -99,6 +99,9 @@ __all__ = [
 
 
 STOP_LATE = 0.4  # a stop past this single-support progress (or in double support) steps once more
+# a stop before the first step takes it once the reference DCM is past this fraction of the way
+# from the feet's midpoint to the first stance foot (RobustWalkingMPC.stop gives the figures)
+WEIGHT_SHIFT_STEP = 0.45
 
 
 class RobustWalkingMPC(QPAssembly):
@@ -216,12 +219,15 @@ class RobustWalkingMPC(QPAssembly):
         other foot (v_cmd = 0), where it can. The foot in the air then lands where planned: moving
         its target mid-swing jumps the swing reference and slams the sole into the floor.
 
-        A stop before the first step whose next plan (the first t_mpc grid instant after it) is
-        the last one before the first lift-off takes that first step as its last:
-        the weight shift towards the first stance foot is then almost done, and cancelling it
-        makes the plan's cCoP jump back across the feet (measured on TALOS, tau 25 ms: a
-        realised-input error of 2.53 mm at that plan, against 0.08-0.13 mm for a stop acting at
-        any other plan before the lift-off; G1: an 88 mm jump).
+        A stop before the first step takes that step as its last when, at the plan the stop acts
+        at (the first t_mpc grid instant after it), the current plan's reference DCM has gone
+        more than WEIGHT_SHIFT_STEP of the way from the feet's midpoint to the first stance foot:
+        cancelling a shift that far along makes the plan's cCoP jump back across the feet
+        (measured, tau 25 ms / 20 ms, t_mpc 0.1 s, the reference DCM 0.36-0.38 of the way at the
+        0.2 s plan, 0.53-0.55 at 0.3 s, 0.69-0.73 at 0.4 s: TALOS cancelling at 0.4 s gave a
+        realised-input error of 2.53 mm, G1 cancelling at 0.3 s 4.07 mm and an 88 mm cCoP jump,
+        against 0.08-0.13 mm for either cancelling at 0.2 s or earlier; taking the step from
+        0.3 s gives 0.31 mm on TALOS, 1.78 mm on G1, its own first step's figure).
 
         A second stop changes nothing: the first one's last step stands. (The walk's own end is
         a stop at its last lift-off; an emergency stop later in that step used to add a step the
@@ -243,11 +249,22 @@ class RobustWalkingMPC(QPAssembly):
                 self._freeze_step = ph.step
 
     def _weight_shift_under_way(self, t: float) -> bool:
-        """True when the first MPC grid instant after ``t`` [s] is within one t_mpc of the first
-        lift-off, i.e. t >= t_start - 2 t_mpc (the plan that would cancel the walk acts on an
-        almost shifted DCM). After, not at: a stop asked at a grid instant acts at the next plan
-        on MuJoCo, which solves first."""
-        return t >= self.timing.t_start - 2.0 * self.config.t_mpc - 1e-9
+        """True when the current plan's reference DCM at the plan a stop at ``t`` [s] acts at
+        (the first grid instant after t: a stop asked at a grid instant acts at the next plan on
+        MuJoCo, which solves first) is past WEIGHT_SHIFT_STEP of the way from the midpoint of
+        the feet to the first stance foot G_0 (projected on the segment between them)."""
+        plan = self.plan
+        if plan is None:
+            return False
+        t_mpc = self.config.t_mpc
+        t_next = plan.t0 + (math.floor((t - plan.t0) / t_mpc + 1e-9) + 1) * t_mpc
+        x_ref, _ = plan.reference_at(t_next)
+        xi = x_ref[:, 0] if self.model.model == "pdxp" else dcm(x_ref[:, 0], x_ref[:, 1],
+                                                                 self.model.omega)
+        g0, g_swing = self.schedule.positions[0], self.schedule.positions[-1]
+        mid, half_way = 0.5 * (g0 + g_swing), 0.5 * (g0 - g_swing)
+        progress = float((xi - mid) @ half_way / (half_way @ half_way))
+        return progress > WEIGHT_SHIFT_STEP
 
     # ---------------------------------------------------------------- solve
     def solve(

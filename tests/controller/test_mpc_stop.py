@@ -1,9 +1,14 @@
 """An emergency stop of the robust walking MPC is asked once: a second one changes nothing."""
 
+import math
+
+import numpy as np
+
 from controller.certificate import make_certificate, tightening
-from controller.models import CoMModel, Gains
+from controller.models import CoMModel, Gains, dcm
 from controller.uncertainty import SourceBounds
 from controller.walking import MPCConfig, RobustWalkingMPC
+from controller.walking.mpc import WEIGHT_SHIFT_STEP
 
 OMEGA, TAU = 3.35, 0.02
 MODEL = CoMModel("pcc", OMEGA)
@@ -31,18 +36,45 @@ def test_a_second_stop_keeps_the_first_ones_last_step():
     assert alone.timing.stop_step == 1
 
 
-def test_a_stop_before_the_first_step_takes_it_only_once_the_weight_shift_is_nearly_done():
-    """A stop whose next plan is the last before the first lift-off (the plan at t_start -
-    t_mpc = 0.4 s: any stop in [0.3, 0.4)) walks that step and stops, and so does one later; an
-    earlier one cancels the walk."""
-    t_mpc = WALK.t_mpc
-    cancel, step = None, 0
-    for t, steps in ((0.0, cancel), (WALK.t_start - 2 * t_mpc - 0.02, cancel),
-                     (WALK.t_start - 2 * t_mpc, step), (WALK.t_start - t_mpc - 0.02, step),
-                     (WALK.t_start - t_mpc, step), (WALK.t_start - 0.02, step)):
-        walk = mpc()
-        walk.stop(t)
-        if steps is cancel:
-            assert walk.timing.t_start == float("inf") and walk.timing.stop_step is None, t
+def _stopped_at(t: float) -> RobustWalkingMPC:
+    """A walk planned open loop on its own reference up to ``t`` [s] (a plan every t_mpc, the
+    one at t's grid instant included), then stopped at t."""
+    walk, x = mpc(), np.zeros((2, MODEL.n_states))
+    k = 0
+    while k * WALK.t_mpc <= t + 1e-9:
+        plan = walk.solve(k * WALK.t_mpc, x)
+        k += 1
+        x, _ = plan.reference_at(k * WALK.t_mpc)
+    walk.stop(t)
+    return walk
+
+
+def _shift_at_next_plan(t: float) -> float:
+    """How far the reference DCM at the plan a stop at t acts at has gone from the feet's
+    midpoint to the first stance foot (feet side by side: the y axis)."""
+    walk = _stopped_at(t)  # the same plans; the stop does not change the one already made
+    t_next = (math.floor(t / WALK.t_mpc + 1e-9) + 1) * WALK.t_mpc
+    x_ref, _ = walk.plan.reference_at(t_next)
+    stance = walk.schedule.positions[0]
+    return float(dcm(x_ref[1, 0], x_ref[1, 1], OMEGA) / stance[1])
+
+
+def test_a_stop_before_the_first_step_takes_it_once_the_weight_shift_is_well_under_way():
+    """A stop before the first lift-off walks that step as its last when the plan it acts at
+    finds the reference DCM past WEIGHT_SHIFT_STEP of the way to the first stance foot, and
+    cancels the walk before; before any plan it cancels. On this gait the DCM passes the
+    threshold between the 0.3 s and 0.4 s plans, so a stop in [0.3, 0.5) steps."""
+    before_any_plan = mpc()
+    before_any_plan.stop(0.0)
+    assert before_any_plan.timing.t_start == math.inf
+    seen = set()
+    for t in np.arange(0.0, WALK.t_start, 0.025):
+        walk, shift = _stopped_at(t), _shift_at_next_plan(t)
+        steps = shift > WEIGHT_SHIFT_STEP
+        seen.add(steps)
+        if steps:
+            assert walk.timing.stop_step == 0 and walk.timing.t_start == WALK.t_start, (t, shift)
         else:
-            assert walk.timing.stop_step == steps and walk.timing.t_start == WALK.t_start, t
+            assert walk.timing.t_start == math.inf and walk.timing.stop_step is None, (t, shift)
+        assert steps == (t >= WALK.t_start - 2 * WALK.t_mpc - 1e-9), (t, shift)
+    assert seen == {True, False}
