@@ -7,10 +7,13 @@ call overhead at this size. Imported only by modules that need numba (it loads i
 
 from __future__ import annotations
 
+import functools
+
+import numba
 import numpy as np
 from numba import njit
 
-__all__ = ["backward", "cholesky", "forward", "jit"]
+__all__ = ["backward", "bound", "cholesky", "forward", "jit"]
 
 
 def jit(fn):
@@ -20,6 +23,22 @@ def jit(fn):
         return njit(cache=True)(fn)
     except RuntimeError:
         return njit(cache=False)(fn)
+
+
+def bound(kernel, *args):
+    """kernel(*args) as a call of no arguments through the machine code compiled for exactly
+    the types of args (compiled, or loaded from the cache, now).
+
+    It skips numba's type dispatch of every call (about 0.15 us an argument: 6 of fill_mode's
+    12 us a tick with its 38). Only for args that are fixed buffers (the same objects every
+    call, so the same types): the compiled entry point unboxes them without checking that an
+    array's layout is the one it was compiled for. Without numba's JIT
+    (NUMBA_DISABLE_JIT=1) the plain function."""
+    if not isinstance(kernel, numba.core.registry.CPUDispatcher):
+        return functools.partial(kernel, *args)
+    sig = tuple(numba.typeof(a) for a in args)
+    kernel.compile(sig)
+    return functools.partial(kernel.overloads[sig].entry_point, *args)
 
 
 @jit

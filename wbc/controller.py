@@ -13,6 +13,7 @@ import time
 
 import numpy as np
 
+from controller.jitlinalg import bound
 from robots.standing import pd_gains
 from wbc import kernels, tasks
 from wbc.errors import WBCError
@@ -110,9 +111,16 @@ class WholeBodyController:
             c.k_angmom, c.kd_contact, self.h]
         self._act_rows_i = np.ascontiguousarray(self._act_rows, dtype=np.int64)
         self._cen_scratch, self._cen_b = np.zeros((6, 24)), np.zeros(6)
+        self._gains = np.zeros(kernels.N_GAINS)
+        self._gains[[kernels.G_KP_BASE, kernels.G_KD_BASE, kernels.G_OMEGA, kernels.G_KP_COM_Z,
+                     kernels.G_KD_COM_Z]] = [c.kp_base, c.kd_base, robot.omega, c.kp_com_z,
+                                             c.kd_com_z]
+        self._a_base, self._rot3, self._rot3b = np.zeros(3), np.eye(3), np.zeros((3, 3))
         self._w_force = np.array([self.cfg.w_com_xy, self.cfg.w_com_xy, self.cfg.w_com_z,
                                   *(3 * [self.cfg.w_angmom])])
+        self._q_ref, self._a_com = np.zeros(pm.nq), np.zeros(3)
         if self.cfg.compiled:
+            self._fill = {k: self._bind_fill(m) for k, m in self.modes.items()}
             self._warm_up()
 
     def reset_counts(self) -> None:
@@ -178,14 +186,19 @@ class WholeBodyController:
 
     def _output(self, mode, ok, qp_status, iters, tau, a_com, t0, t1, t2) -> WBCOutput:
         x = mode.x.copy()  # the output's own: vdot and forces are views of it
+        com_acc = np.empty(3)
+        if self.cfg.compiled:
+            kernels.com_acceleration(x, self.nv, self.st.mass, self.gravity, com_acc)
+        else:
+            np.sum(x[self.nv:].reshape(-1, 3), axis=0, out=com_acc)
+            com_acc /= self.st.mass
+            com_acc += self.gravity
         f = x[self.nv:].reshape(-1, 4, 3)
-        com_acc = f.reshape(-1, 3).sum(axis=0)
-        com_acc /= self.st.mass
-        com_acc += self.gravity
         return WBCOutput(
             tau=tau, status="solved" if ok else "fallback", qp_status=qp_status, qp_iter=iters,
             qp_solve_us=(t2 - t1) * 1e6, tick_us=(time.perf_counter() - t0) * 1e6,
-            com_acc_cmd=a_com, com_acc_qp=com_acc, forces=dict(zip(mode.stance, f, strict=True)),
+            com_acc_cmd=a_com, com_acc_qp=com_acc,
+            forces={s: f[i] for i, s in enumerate(mode.stance)},
             vdot=x[:self.nv], tau_excess=self._excess if ok else 0.0, build_us=(t1 - t0) * 1e6,
         )
 
@@ -220,27 +233,43 @@ class WholeBodyController:
         return max(fz, self.cfg.f_min)
 
     def _build_compiled(self, mode: ModeQP, cmd: WBCCommand) -> np.ndarray:
-        st, cfg, key = self.st, self.cfg, mode.stance
+        st, key = self.st, mode.stance
         R_ref, q_ref, z_ref = self._references(cmd)
-        a_base = tasks.base_acc_ref(st, R_ref, cfg)
-        # a list, float32 or strided array would make numba compile a new kernel in the loop
-        q_ref = np.ascontiguousarray(q_ref, float)
-        swing_rows = self._swing_rows[key]
-        for i in swing_rows:
-            s = SIDES[i]
-            self._a_swing[i] = tasks.swing_acc_ref(st, s, cmd.swing.get(s, self._hold.get(s)), cfg)
-        a_com = tasks.com_acc_ref(st, np.asarray(cmd.p_c_cmd, float), self.robot.omega, z_ref, cfg)
+        self._q_ref[:] = q_ref  # the bound fill reads this buffer (a wrong shape raises here)
+        a_com = self._a_com
+        kernels.trunk_and_com_refs(st.R_base, _f64(R_ref), st.v, st.com, st.vcom,
+                                   _f64(cmd.p_c_cmd), float(z_ref), self._gains, self._rot3b,
+                                   self._a_base, a_com)
+        for i in self._swing_rows[key]:
+            self._swing_ref(i, cmd.swing.get(SIDES[i], self._hold.get(SIDES[i])))
         caps = self._caps[key]
         for i, side in enumerate(key):
             caps[i] = self._fz_cap(side, cmd)
+        self._fill[key]()
+        return a_com.copy()  # the output's own (com_acc_cmd)
+
+    def _bind_fill(self, mode: ModeQP):
+        """kernels.fill_mode on mode's buffers and the state's, bound once (every argument is
+        a buffer refilled in place each tick: controller.jitlinalg.bound)."""
+        st, key = self.st, mode.stance
         s0, s1 = self._span[key]
-        kernels.fill_mode(
-            mode.H, mode.g, mode.A, mode.b, mode.C, mode.l, mode.u, self._diag[key], mode.n_fric,
-            s0, s1, caps, self._par, st.M, st.nle, st.J_all, st.drift_all, st.vel_all, st.pos_all,
-            st.corners_all, st.com, st.L, st.q, st.v, q_ref, a_base, swing_rows, self._a_swing,
-            a_com, self.gravity, self._w_force, self.damping_pin, self.tau_max_pin,
-            self._Jc[:mode.nf], self._bias, self._cen_scratch, self._cen_b)
-        return a_com
+        return bound(
+            kernels.fill_mode, mode.H, mode.g, mode.A, mode.b, mode.C, mode.l, mode.u,
+            self._diag[key], mode.n_fric, s0, s1, self._caps[key], self._par, st.M, st.nle,
+            st.J_all, st.drift_all, st.vel_all, st.pos_all, st.corners_all, st.com, st.L, st.q,
+            st.v, self._q_ref, self._a_base, self._swing_rows[key], self._a_swing, self._a_com,
+            self.gravity, self._w_force, self.damping_pin, self.tau_max_pin, self._Jc[:mode.nf],
+            self._bias, self._cen_scratch, self._cen_b)
+
+    def _swing_ref(self, i: int, target: SwingTarget) -> None:
+        """self._a_swing[i] <- wbc.tasks.swing_acc_ref of sole index i, compiled."""
+        st, cfg = self.st, self.cfg
+        rot = target.rotation
+        kernels.swing_ref(st.pos_all[i], st.vel_all[6 * i:6 * i + 6], st.rot_all[i],
+                          _f64(target.position), _f64(target.velocity),
+                          _f64(target.acceleration), self._rot3 if rot is None else _f64(rot),
+                          rot is not None, cfg.kp_swing, cfg.kd_swing,
+                          cfg.kp_swing * target.stiffness_xy, self._rot3b, self._a_swing[i])
 
     def _diagonal(self, mode: ModeQP) -> np.ndarray:
         """Constant diagonal (n,) of H: regularisation, trunk (3:6) and posture (6:nv) weights."""
@@ -342,6 +371,11 @@ def _resolved(cfg: WBCConfig, robot) -> WBCConfig:
     return dataclasses.replace(
         cfg, kp_swing=float(own[0]) if cfg.kp_swing is None else cfg.kp_swing,
         kd_swing=float(own[1]) if cfg.kd_swing is None else cfg.kd_swing)
+
+
+def _f64(a) -> np.ndarray:
+    """a as a C-contiguous float64 array (no copy when it is one): one numba signature."""
+    return np.ascontiguousarray(a, dtype=np.float64)
 
 
 def _base_rotation(q_pin: np.ndarray) -> np.ndarray:

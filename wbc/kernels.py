@@ -321,3 +321,96 @@ def floor_contacts(geoms, efc_address, efc_force, frames, pos, n, floor, sole_ge
         cop[0], cop[1] = np.nan, np.nan
     for k in range(2):
         pc[k] = com[k] - (ext_force[k] / par[0] + par[1 + k]) / par[3]
+
+
+# pinocchio.log3's threshold for theta / sin(theta) -> 1: TaylorSeriesExpansion precision<3>,
+# eps^(1/4); its explicit formula near pi starts 1e-2 below it
+_LOG3_SMALL = np.finfo(np.float64).eps ** 0.25
+_LOG3_NEAR_PI = np.pi - 1e-2
+
+
+@_jit
+def log3(R, out) -> None:
+    """out (3,) <- the rotation vector of R (3, 3), |out| = theta in [0, pi]: below pi - 1e-2
+    pinocchio.log3's antisymmetric formula (theta / (2 sin theta) times the antisymmetric part,
+    theta from the trace, 1 / 2 below eps^(1/4)); above, where sin theta vanishes, the axis from
+    the symmetric part: its largest diagonal component first (sign of the antisymmetric part),
+    the others from the off-diagonal sums, so that the signs stay consistent up to pi itself."""
+    tr = R[0, 0] + R[1, 1] + R[2, 2]
+    cos_t = min(max((tr - 1.0) / 2.0, -1.0), 1.0)
+    theta = np.arccos(cos_t)
+    if theta < _LOG3_NEAR_PI:
+        t = (theta / np.sin(theta) if theta > _LOG3_SMALL else 1.0) / 2.0
+        out[0] = t * (R[2, 1] - R[1, 2])
+        out[1] = t * (R[0, 2] - R[2, 0])
+        out[2] = t * (R[1, 0] - R[0, 1])
+        return
+    omc = 1.0 - cos_t  # R = cos I + (1 - cos) a a^T + sin [a]x
+    k = 0
+    for i in range(1, 3):
+        if R[i, i] > R[k, k]:
+            k = i
+    a_k = np.sqrt(max((R[k, k] - cos_t) / omc, 0.0))
+    anti = (R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1])
+    if anti[k] < 0.0:
+        a_k = -a_k
+    for j in range(3):
+        out[j] = theta * (a_k if j == k else (R[j, k] + R[k, j]) / (2.0 * omc * a_k))
+
+
+# Indices into the gains vector `gains` of trunk_and_com_refs.
+G_KP_BASE, G_KD_BASE, G_OMEGA, G_KP_COM_Z, G_KD_COM_Z = range(5)
+N_GAINS = 5
+
+
+@_jit
+def trunk_and_com_refs(R_base, R_ref, v, com, vcom, p_c_cmd, z_ref, gains, scratch, a_base,
+                       a_com) -> None:
+    """a_base (3,) <- kp log3(R_base^T R_ref) - kd omega_base (wbc.tasks.base_acc_ref);
+    a_com (3,) <- omega^2 (c_xy - p_c_cmd), kp_z (z_ref - c_z) - kd_z cdot_z
+    (wbc.tasks.com_acc_ref, eq. 3.9). scratch (3, 3) holds R_base^T R_ref."""
+    for i in range(3):
+        for j in range(3):
+            scratch[i, j] = (R_base[0, i] * R_ref[0, j] + R_base[1, i] * R_ref[1, j]
+                             + R_base[2, i] * R_ref[2, j])
+    log3(scratch, a_base)
+    for i in range(3):
+        a_base[i] = gains[G_KP_BASE] * a_base[i] - gains[G_KD_BASE] * v[3 + i]
+    w2 = gains[G_OMEGA] ** 2
+    a_com[0] = w2 * (com[0] - p_c_cmd[0])
+    a_com[1] = w2 * (com[1] - p_c_cmd[1])
+    a_com[2] = gains[G_KP_COM_Z] * (z_ref - com[2]) - gains[G_KD_COM_Z] * vcom[2]
+
+
+@_jit
+def swing_ref(pos, vel, rot, t_pos, t_vel, t_acc, t_rot, has_rot, kp, kd, k_xy, scratch,
+              out) -> None:
+    """out (6,) <- the swing sole's acceleration (wbc.tasks.swing_acc_ref): feed-forward + PD
+    on the position (gain k_xy on x, y, kp on z) and the rotation error log3(R_t R^T)
+    (R^T alone when not has_rot: a flat sole, yaw 0). scratch (3, 3)."""
+    gain = (k_xy, k_xy, kp)
+    for i in range(3):
+        out[i] = t_acc[i] + gain[i] * (t_pos[i] - pos[i]) + kd * (t_vel[i] - vel[i])
+    for i in range(3):
+        for j in range(3):
+            if has_rot:
+                scratch[i, j] = t_rot[i, 0] * rot[j, 0] + t_rot[i, 1] * rot[j, 1] + \
+                    t_rot[i, 2] * rot[j, 2]
+            else:
+                scratch[i, j] = rot[j, i]
+    log3(scratch, out[3:])
+    for i in range(3):
+        out[3 + i] = kp * out[3 + i] - kd * vel[3 + i]
+
+
+@_jit
+def com_acceleration(x, nv, mass, gravity, out) -> None:
+    """out (3,) <- sum of the corner forces x[nv:] / mass + gravity: the CoM acceleration of the
+    QP solution (forces summed in order, as numpy's sum over the corners does)."""
+    for i in range(3):
+        out[i] = 0.0
+    for k in range((x.shape[0] - nv) // 3):
+        for i in range(3):
+            out[i] += x[nv + 3 * k + i]
+    for i in range(3):
+        out[i] = out[i] / mass + gravity[i]

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from controller.jitlinalg import backward, cholesky, forward
+from controller.jitlinalg import backward, bound, cholesky, forward
 from controller.jitlinalg import jit as _jit
 
 # kkt_solve's outcomes
@@ -35,7 +35,7 @@ INFEASIBLE = 1  # some inequality row is violated by more than tol: solve the wh
 SINGULAR = 2  # H not block-diagonal positive definite, or A rank-deficient: solve the QP
 
 __all__ = ["ACCEPTED", "INFEASIBLE", "SINGULAR", "ActiveSet", "KKTBuffers", "active_set_solve",
-           "kkt_solve"]
+           "kkt_solve", "kkt_solver"]
 
 
 class KKTBuffers:
@@ -261,6 +261,17 @@ def kkt_solve(H: np.ndarray, g: np.ndarray, A: np.ndarray, b: np.ndarray, C: np.
     return _kkt(H, g, A, b, C, l, u, tol, n_force_rows, buf.L, buf.Y, buf.S, buf.w, buf.r,
                 buf.r_eq, buf.dx, buf.dlam, buf.cpl, buf.idx, buf.nc, buf.has_f, buf.nv, x,
                 buf.lam)
+
+
+def kkt_solver(H: np.ndarray, g: np.ndarray, A: np.ndarray, b: np.ndarray, C: np.ndarray,
+               l: np.ndarray, u: np.ndarray, tol: float, buf: KKTBuffers, x: np.ndarray,
+               n_force_rows: int = 0):
+    """kkt_solve on these very buffers as a call of no arguments, returning its outcome: the
+    compiled code bound once (controller.jitlinalg.bound), for a tick that refills the same
+    arrays in place every time."""
+    return bound(_kkt, H, g, A, b, C, l, u, float(tol), int(n_force_rows), buf.L, buf.Y, buf.S,
+                 buf.w, buf.r, buf.r_eq, buf.dx, buf.dlam, buf.cpl, buf.idx, buf.nc, buf.has_f,
+                 int(buf.nv), x, buf.lam)
 
 
 @_jit

@@ -61,6 +61,8 @@ class ModeQP:
         self.qp_free = _Workspace(self.n, self.n_eq, self.n_fric, cfg, warm=True)
         self.x = np.zeros(self.n)
         self.kkt = kkt.KKTBuffers(self.n, nv, self.n_eq)
+        self._fast = kkt.kkt_solver(self.H, self.g, self.A, self.b, self.C, self.l, self.u,
+                                    KKT_TOL, self.kkt, self.x, self.n_fric)
         self.active = kkt.ActiveSet(self.n, nv, self.n_eq, MAX_ACTIVE)
 
     def _friction(self, cfg) -> None:
@@ -81,8 +83,7 @@ class ModeQP:
     def solve_fast(self) -> bool:
         """x <- the equality-constrained optimum; True if it satisfies every inequality row
         (torque rows included) to KKT_TOL, i.e. it is the whole problem's optimum (wbc.kkt)."""
-        return kkt.kkt_solve(self.H, self.g, self.A, self.b, self.C, self.l, self.u, KKT_TOL,
-                             self.kkt, self.x, self.n_fric) == kkt.ACCEPTED
+        return self._fast() == kkt.ACCEPTED  # kkt.kkt_solve on this mode's buffers
 
     def solve_active(self) -> bool:
         """x <- the optimum with the rows active at the last ProxQP solution held as

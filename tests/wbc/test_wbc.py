@@ -15,7 +15,7 @@ import robots
 import wbc
 from robots.standing import pd_gains, pd_torque
 from tools import wbc_experiments as ex
-from wbc import measure
+from wbc import kernels, measure
 from wbc.state import LWA, WholeBodyState
 from wbc.tasks import corner_index, corner_jacobians, corner_selector
 
@@ -280,10 +280,18 @@ def test_compiled_build_matches_the_numpy_build(talos):
         q[7:] += rng.normal(size=pm.nv - 6) * 0.1
         v = rng.normal(size=pm.nv) * 0.3
         stance = [("left", "right"), ("left",), ("right",)][trial % 3]
-        swing = {s: wbc.SwingTarget(rng.normal(size=3), rng.normal(size=3), rng.normal(size=3))
+        # every other trial: a swing rotation, a landing's fading xy gain, a trunk and height
+        # reference of its own (the compiled references, wbc.kernels.trunk_and_com_refs and
+        # swing_ref, against wbc.tasks)
+        turned = trial % 2 == 1
+        swing = {s: wbc.SwingTarget(rng.normal(size=3), rng.normal(size=3), rng.normal(size=3),
+                                    rotation=pin.exp3(rng.normal(size=3)) if turned else None,
+                                    stiffness_xy=float(rng.uniform()) if turned else 1.0)
                  for s in ("left", "right") if s not in stance}
         cmd = wbc.WBCCommand(p_c_cmd=rng.normal(size=2) * 0.05, stance=stance, swing=swing,
-                             fz_max={stance[0]: float(rng.uniform(10.0, 900.0))})
+                             fz_max={stance[0]: float(rng.uniform(10.0, 900.0))},
+                             base_rotation=pin.exp3(rng.normal(size=3) * 0.3) if turned else None,
+                             com_height_ref=float(rng.uniform(0.7, 1.0)) if turned else None)
         out = []
         for ctrl in (compiled, reference):
             ctrl.st.update(q, v)
@@ -298,6 +306,42 @@ def test_compiled_build_matches_the_numpy_build(talos):
             np.testing.assert_array_equal(np.isfinite(a), finite)
             scale = max(float(np.abs(b[finite]).max(initial=0.0)), 1.0)
             np.testing.assert_allclose(a[finite], b[finite], rtol=0, atol=1e-12 * scale)
+
+
+def test_compiled_log3_is_pinocchios():
+    """wbc.kernels.log3 equals pinocchio.log3 to 1e-12 rad on random rotations of every angle up
+    to 3 rad (each angle decade near 0 included: the WBC's trunk and sole errors are small);
+    near pi, where both lose precision (the antisymmetric part is 2 sin(theta) small, the
+    diagonal formula is precise to about sqrt(eps)), it is a rotation vector of the same
+    rotation: its norm is theta and exp3 of it gives R back, to 1e-7."""
+    rng = np.random.default_rng(11)
+    out = np.zeros(3)
+    for theta in (0.0, 1e-9, 1e-6, 5e-5, 1.3e-4, 1e-3, 0.1, 1.0, 2.0, 3.0):
+        for _ in range(50):
+            axis = rng.normal(size=3)
+            R = pin.exp3(theta * axis / np.linalg.norm(axis))
+            kernels.log3(R, out)
+            np.testing.assert_allclose(out, pin.log3(R), rtol=0, atol=1e-12)
+    for theta in (np.pi - 1e-2 - 1e-6, np.pi - 1e-2, np.pi - 1e-4, np.pi - 1e-8, np.pi):
+        for _ in range(50):
+            axis = rng.normal(size=3)
+            R = pin.exp3(theta * axis / np.linalg.norm(axis))
+            kernels.log3(R, out)
+            assert abs(np.linalg.norm(out) - theta) < 1e-7
+            np.testing.assert_allclose(pin.exp3(out), R, rtol=0, atol=1e-7)
+
+
+def test_compiled_com_acceleration_is_numpys_bit_for_bit():
+    """The output's CoM acceleration (sum of the corner forces / m + g) from wbc.kernels equals
+    the numpy reference's bits, for one and two stance soles (36 + 12 and 36 + 24 unknowns)."""
+    rng = np.random.default_rng(5)
+    gravity = np.array([0.0, 0.0, -9.81])
+    for nf in (12, 24):
+        x = rng.normal(size=36 + nf) * 300.0
+        out = np.empty(3)
+        kernels.com_acceleration(x, 36, 93.7, gravity, out)
+        ref = x[36:].reshape(-1, 3).sum(axis=0) / 93.7 + gravity
+        np.testing.assert_array_equal(out, ref)
 
 
 def test_soft_landing_swing_meets_the_floor_moving_down_and_keeps_going():
