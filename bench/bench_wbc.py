@@ -20,6 +20,7 @@ import numpy as np
 import pinocchio as pin
 
 import robots
+from scenarios.sim.housekeeping import collect, collection_between_ticks
 from tools import wbc_experiments as ex
 from wbc import WBCCommand, WholeBodyController
 from wbc.types import SIDES
@@ -41,15 +42,29 @@ def floor_us(ctrl: WholeBodyController) -> float:
 
 def timed_run(robot, plan, duration: float, period: float = 0.01) -> dict:
     """ex.simulate's loop (P->CCdot feedback, k 2, lam 1/omega), timing each tick and its floor."""
-    m, d = robot.mj_model, robot.mj_data
+    m = robot.mj_model
     ctrl = WholeBodyController(robot)
     steps, every = round(duration / m.opt.timestep), round(period / m.opt.timestep)
     wall, cpu, floor = np.zeros(steps), np.zeros(steps), np.zeros(steps)
+    with collection_between_ticks():  # as the scenarios' loop: no collection inside a tick
+        _ticks(robot, ctrl, plan, steps, every, wall, cpu, floor)
+    counts = ctrl.counts()
+    wall, cpu, floor = wall[SKIP:], cpu[SKIP:], floor[SKIP:]
+    return {"ticks": len(wall), "median_us": float(np.median(wall)),
+            "p99_us": float(np.percentile(wall, 99)), "cpu_median_us": float(np.median(cpu)),
+            "cpu_p99_us": float(np.percentile(cpu, 99)), "floor_us": float(np.median(floor)),
+            "ratio": float(np.median(wall) / np.median(floor)),
+            "fast_path_rate": counts["fast_path"] / max(counts["ticks"], 1), "counts": counts}
+
+
+def _ticks(robot, ctrl, plan, steps, every, wall, cpu, floor) -> None:
+    m, d = robot.mj_model, robot.mj_data
     c, cd = ex.measure.true_com(robot)
     p_cmd = np.zeros(2)
     for i in range(steps):
         ref = plan(i * m.opt.timestep)
         if i % every == 0:
+            collect()
             p_cmd = ex.feedback(c, cd, ref, 2.0, 1.0 / robot.omega)
         cmd = WBCCommand(p_c_cmd=p_cmd, stance=ref.stance, swing=ref.swing, fz_max=ref.fz_max)
         t0, c0 = time.perf_counter_ns(), time.thread_time_ns()
@@ -59,13 +74,6 @@ def timed_run(robot, plan, duration: float, period: float = 0.01) -> dict:
         d.ctrl[:] = out.tau
         mujoco.mj_step(m, d)
         c, cd = ex.measure.true_com(robot)
-    counts = ctrl.counts()
-    wall, cpu, floor = wall[SKIP:], cpu[SKIP:], floor[SKIP:]
-    return {"ticks": len(wall), "median_us": float(np.median(wall)),
-            "p99_us": float(np.percentile(wall, 99)), "cpu_median_us": float(np.median(cpu)),
-            "cpu_p99_us": float(np.percentile(cpu, 99)), "floor_us": float(np.median(floor)),
-            "ratio": float(np.median(wall) / np.median(floor)),
-            "fast_path_rate": counts["fast_path"] / max(counts["ticks"], 1), "counts": counts}
 
 
 def run(standing: float = 3.0, single: bool = True) -> dict:

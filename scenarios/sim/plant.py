@@ -28,6 +28,7 @@ from scenarios.runlog.mcap import McapLog
 from scenarios.runlog.summary import true_cop_summary, write_summary
 from scenarios.runlog.ticks import FEEDBACK_TOPIC, AxisTick, FeedbackTick, Injection
 from scenarios.sim.gaits import StandingGait, WalkingGait, sole_centre, support_box
+from scenarios.sim.housekeeping import collect, collection_between_ticks
 from scenarios.sim.records import StepStats, WbcLog
 from scenarios.spec import AXES
 from wbc import WBCCommand, WholeBodyController
@@ -247,7 +248,8 @@ def _loop(sim: MujocoRun, stats: StepStats) -> None:
     pose_every = ctx.scenario.record.pose_every
     wbc_log = WbcLog(sim.tau_ticks, sim.states(recompute=False).shape[1])
     try:
-        _steps(sim, stats, wbc_log, n_steps, stop_at, pose_every)
+        with collection_between_ticks():
+            _steps(sim, stats, wbc_log, n_steps, stop_at, pose_every)
     finally:  # whatever ends the run, the last period's WBC log is kept
         wbc_log.flush(sim.mcap)
 
@@ -289,6 +291,7 @@ def _steps(sim: MujocoRun, stats: StepStats, wbc_log: WbcLog, n_steps: int, stop
                 break
             p_cmd, n_now = _command(sim, i, t, _sensed(sim, k))
             del sim.sensed[k]
+            collect()  # housekeeping at the period's boundary, not inside a 1 ms step
             data.xfrc_applied[sim.base_body, :2] = sim.force_per_m * n_now
         contact = sim.gait.contact_at(t, robot, floor.sole_fn)
         p_wbc = _force_loop(sim, p_cmd)
