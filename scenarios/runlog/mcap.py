@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import orjson
 from mcap.records import Channel, Message, Metadata, Schema
 from mcap.writer import CompressionType, Writer
 
@@ -76,14 +77,21 @@ class McapLog:
             )
         return self._channels[topic]
 
-    def write(self, topic: str, t: float, message: dict[str, Any], raw: bool = False) -> None:
+    def write(self, topic: str, t: float, message: dict[str, Any], raw: bool = False,
+              finite: bool = False) -> None:
         """Log ``message`` on ``topic`` at simulated time ``t`` [s].
 
         ``raw``: the message holds only JSON types already (skips the numpy conversion).
+        ``finite``: raw, and every float in it finite: encoded by orjson (the same numbers,
+        each float's shortest round-trip form; 12 us against json's 268 us for a 25-step /wbc
+        message), which would write a NaN or infinity as null where json writes NaN.
         """
         ns = round(t * 1e9)
-        body = message if raw else jsonable(message)
-        data = json.dumps(body, separators=(",", ":")).encode()
+        if finite:
+            data = orjson.dumps(message)
+        else:
+            body = message if raw else jsonable(message)
+            data = json.dumps(body, separators=(",", ":")).encode()
         self._writer.add_message(self._channel(topic), log_time=ns, data=data, publish_time=ns)
 
     def frame_transform(self, t: float, parent: str, child: str, pos, quat_xyzw) -> None:

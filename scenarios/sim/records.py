@@ -122,7 +122,11 @@ class WbcLog:
 
     def flush(self, mcap: McapLog) -> None:
         if self.status:
+            num, x = self.num[:self.n], self.x[:self.n]
+            # the margin (column 3) is made strict by message() itself (no sole loaded: None)
+            finite = bool(np.isfinite(num[:, :3]).all() and np.isfinite(num[:, 4:]).all()
+                          and np.isfinite(x).all())
             msg = self.message()
-            mcap.write("/wbc", msg["t"][0], msg, raw=True)
+            mcap.write("/wbc", msg["t"][0], msg, raw=True, finite=finite)
             self.status, self.stance = [], []
 
