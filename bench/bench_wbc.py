@@ -5,7 +5,10 @@ median / p99 of the whole controller tick (state update, references, QP build, s
 output), wall clock and CPU time, in microseconds, with the fraction of ticks the fast path
 (wbc.kkt) solved. Beside it, at the very same states, the floor: what any whole-body controller
 on Pinocchio must pay each tick (computeAllTerms, frame placements, both sole Jacobians); the
-ratio tick / floor is the figure of merit that does not depend on the machine's speed.
+ratio tick / floor is the figure of merit that does not depend on the machine's speed. The
+floor's own p99 is the machine's tail at that work (interrupts, the host's other tenants: on the
+shared 2-core development VM it is 4x the floor's median, as the tick's is), and p99_ratio the
+tick's tail against it.
 """
 
 from __future__ import annotations
@@ -53,7 +56,9 @@ def timed_run(robot, plan, duration: float, period: float = 0.01) -> dict:
     return {"ticks": len(wall), "median_us": float(np.median(wall)),
             "p99_us": float(np.percentile(wall, 99)), "cpu_median_us": float(np.median(cpu)),
             "cpu_p99_us": float(np.percentile(cpu, 99)), "floor_us": float(np.median(floor)),
+            "floor_p99_us": float(np.percentile(floor, 99)),
             "ratio": float(np.median(wall) / np.median(floor)),
+            "p99_ratio": float(np.percentile(wall, 99) / np.percentile(floor, 99)),
             "fast_path_rate": counts["fast_path"] / max(counts["ticks"], 1), "counts": counts}
 
 

@@ -105,7 +105,8 @@ def _lines(res: dict, prev: dict | None) -> list[str]:
         w = res[key]
         lines.append(f"{key}: tick median {w['median_us']:.1f} us{change(key, 'median_us')}, p99 "
                      f"{w['p99_us']:.1f} us (CPU median {w['cpu_median_us']:.1f}, p99 "
-                     f"{w['cpu_p99_us']:.1f}), ratio {w['ratio']:.2f}, fast path "
+                     f"{w['cpu_p99_us']:.1f}), ratio {w['ratio']:.2f} (p99: {w['p99_ratio']:.2f} "
+                     f"of the floor's p99 {w['floor_p99_us']:.1f} us), fast path "
                      f"{100 * w['fast_path_rate']:.1f}% of ticks (active set "
                      f"{w['counts']['active_set']}, ProxQP {w['counts']['fallback']}), "
                      f"load {w['load']}")
