@@ -50,6 +50,16 @@ def near(t: np.ndarray, at: np.ndarray, window: float) -> np.ndarray:
     return np.min(np.abs(t[:, None] - at[None, :]), axis=1) <= window
 
 
+def worst_tick_offset(tick_t: np.ndarray, zoh: np.ndarray, down: np.ndarray) -> float | None:
+    """Start of the tick [s] with the largest zoh error (zoh (N,), tick_t (N,) its starts),
+    minus the nearest touch-down's time (down): negative when the worst period starts before
+    the touch-down (the touch-down inside it); None without ticks or touch-downs."""
+    if zoh.size == 0 or down.size == 0:
+        return None
+    t0 = float(tick_t[int(np.argmax(zoh))])
+    return t0 - float(down[int(np.argmin(np.abs(down - t0)))])
+
+
 def _max(a: np.ndarray) -> float:
     return float(a.max()) if a.size else 0.0
 
@@ -87,6 +97,7 @@ def analyse(run_dir: Path, window: float = 0.03) -> dict:
         "zoh_max": _max(zoh), "zoh_p99": float(np.percentile(zoh, 99)) if zoh.size else 0.0,
         "zoh_touch_down": _max(zoh[z_down]), "zoh_lift_off": _max(zoh[z_up]),
         "zoh_other": _max(zoh[~(z_down | z_up)]),
+        "zoh_max_from_td": worst_tick_offset(tt, zoh, down),
     }
     contact = msgs.get("/contact", [])
     if contact:
@@ -107,17 +118,18 @@ COLUMNS = (("fell", "fell", None, None), ("violations", "viol", None, 0),
            ("inst_other", "i_oth", 1e3, 1), ("zoh_max", "zoh", 1e3, 2),
            ("zoh_p99", "z_p99", 1e3, 2), ("zoh_touch_down", "z_td", 1e3, 2),
            ("zoh_lift_off", "z_lo", 1e3, 2), ("zoh_other", "z_oth", 1e3, 2),
+           ("zoh_max_from_td", "zt_td", 1e3, 0),
            ("td_time_error_max", "td_ms", 1e3, 1), ("swing_force_max", "Fsw_N", 1.0, 1),
            ("lift_off_fz_max", "Flo_N", 1.0, 1))
 
 
 def _cell(r: dict, key: str, scale, decimals) -> str:
-    if key not in r:
+    if r.get(key) is None:
         return "-"
     if scale is None and decimals is None:
         return str(r[key])
     v = r[key] * (scale or 1.0)
-    return f"{v:.{decimals}f}" if decimals else str(int(v))
+    return f"{v:.{decimals}f}" if decimals else str(round(v))
 
 
 def table(results: list[dict]) -> str:
@@ -129,7 +141,8 @@ def table(results: list[dict]) -> str:
         cells = [_cell(r, k, s, d).rjust(7) for k, _, s, d in COLUMNS]
         lines.append(" ".join([r["run"].ljust(w0), *cells]))
     lines.append("inst/i_*: instantaneous cCoP error mm (max: all steps, near touch-down, near "
-                 "lift-off, other); zoh/z_*: per-tick zoh error mm; td_ms: max |touch-down time "
+                 "lift-off, other); zoh/z_*: per-tick zoh error mm; zt_td: start of the worst "
+                 "zoh tick minus the nearest touch-down, ms; td_ms: max |touch-down time "
                  "error|; Fsw_N: max normal force on a sole modelled as swing; Flo_N: max normal "
                  "force of a sole as it lifts")
     return "\n".join(lines)
