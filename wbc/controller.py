@@ -22,7 +22,7 @@ from wbc.state import WholeBodyState
 from wbc.types import SIDES, SWING_GAINS, SwingTarget, WBCCommand, WBCConfig, WBCOutput
 
 FAST_PATH = "FAST_PATH"  # WBCOutput.qp_status of a tick solved by wbc.kkt (no ProxQP call)
-ACTIVE_SET = "ACTIVE_SET"  # solved by wbc.kkt with the last ProxQP solution's active rows
+ACTIVE_SET = "ACTIVE_SET"  # solved by wbc.kkt's guess-and-check active set (qp_iter: its solves)
 
 
 def _mode_key(stance) -> tuple[str, ...]:
@@ -45,9 +45,9 @@ class WholeBodyController:
 
     Usage: out = controller.step(WBCCommand(p_c_cmd=...)); robot.mj_data.ctrl[:] = out.tau.
     `fast_path` counts the ticks whose equality-constrained optimum held every inequality (the
-    exact optimum, no ProxQP call: wbc.kkt), `active_set` those solved exactly with the rows
-    active at the last ProxQP solution as equalities, `proxqp_solves` the others (ProxQP, the
-    fallback);
+    exact optimum, no ProxQP call: wbc.kkt), `active_set` those solved exactly by a guessed
+    active set (started from the last solution's rows, wbc.kkt.active_set_iterate),
+    `proxqp_solves` the others (ProxQP, the fallback);
     `failures` counts the ticks whose QP did not return PROXQP_SOLVED with a finite result;
     `limited_solves` the ticks solved with the torque-limit rows (a limit bound, or the problem
     without them had no solution; wbc.qp);
@@ -163,9 +163,9 @@ class WholeBodyController:
             self.fast_path += 1
             ok, qp_status, iters = True, FAST_PATH, 0
             tau = self._torques(mode)
-        elif mode.solve_active():  # the last ProxQP solution's active rows still hold
+        elif mode.solve_active():  # a guessed active set met the KKT conditions
             self.active_set += 1
-            ok, qp_status, iters = True, ACTIVE_SET, 0
+            ok, qp_status, iters = True, ACTIVE_SET, mode.active.solves
             tau = self._torques(mode)
         else:
             self.proxqp_solves += 1

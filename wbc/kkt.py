@@ -34,7 +34,7 @@ ACCEPTED = 0  # x_e satisfies every inequality row: the QP's optimum
 INFEASIBLE = 1  # some inequality row is violated by more than tol: solve the whole QP
 SINGULAR = 2  # H not block-diagonal positive definite, or A rank-deficient: solve the QP
 
-__all__ = ["ACCEPTED", "INFEASIBLE", "SINGULAR", "ActiveSet", "KKTBuffers", "active_set_solve",
+__all__ = ["ACCEPTED", "INFEASIBLE", "SINGULAR", "ActiveSet", "KKTBuffers", "active_set_iterate",
            "kkt_solve", "kkt_solver"]
 
 
@@ -275,47 +275,114 @@ def kkt_solver(H: np.ndarray, g: np.ndarray, A: np.ndarray, b: np.ndarray, C: np
 
 
 @_jit
-def _active(H, g, A, b, C, l, u, tol, n_force_rows, rows, upper, k, A_ext, b_ext, L, Y, S, w, r,
-            r_eq, dx, dlam, cpl, idx, nc, has_f, nv, x, lam) -> int:
-    m0 = A.shape[0]
+def _row_value(C, row, x, nv, n_force_rows) -> float:
+    s = 0.0
+    for j in range(nv if row < n_force_rows else 0, x.shape[0]):
+        s += C[row, j] * x[j]
+    return s
+
+
+@_jit
+def _most_violated(C, l, u, x, tol, nv, n_force_rows, held) -> tuple:
+    """The inequality row (not held) furthest outside its bounds by more than tol, and whether
+    its upper bound; (-1, False) if every row holds."""
+    worst, worst_v, up = -1, tol, False
+    for row in range(C.shape[0]):
+        if held[row]:
+            continue
+        s = _row_value(C, row, x, nv, n_force_rows)
+        if s - u[row] > worst_v:
+            worst, worst_v, up = row, s - u[row], True
+        elif l[row] - s > worst_v:
+            worst, worst_v, up = row, l[row] - s, False
+    return worst, up
+
+
+@_jit
+def _iterate(H, g, A, b, C, l, u, tol, n_force_rows, rows, upper, k, start_at_x, max_iter,
+             A_ext, b_ext, L, Y, S_flat, w, r, r_eq, dx, dlam, cpl, idx, nc, has_f, nv, x, lam,
+             held) -> tuple:
+    """Guess-and-check active set: solve with rows[:k] held at their bounds, add the most
+    violated other row, or drop the active row whose multiplier has the wrong sign the most,
+    until the KKT conditions hold (ACCEPTED) or max_iter solves, max_rows rows or a singular
+    system end it. Returns (outcome, k, solves). start_at_x: x is already the optimum with
+    rows[:k] held (the fast path's, k = 0), so the first solve is skipped."""
+    m0, max_rows = A.shape[0], rows.shape[0]
+    n = x.shape[0]
     for e in range(m0):
-        for j in range(A.shape[1]):
+        for j in range(n):
             A_ext[e, j] = A[e, j]
         b_ext[e] = b[e]
-    for i in range(k):
-        for j in range(A.shape[1]):
-            A_ext[m0 + i, j] = C[rows[i], j]
-        b_ext[m0 + i] = u[rows[i]] if upper[i] else l[rows[i]]
-    out = _kkt(H, g, A_ext, b_ext, C, l, u, tol, n_force_rows, L, Y, S, w, r, r_eq, dx, dlam,
-               cpl, idx, nc, has_f, nv, x, lam)
-    if out != ACCEPTED:
-        return out
-    for i in range(k):  # C x <= u active: lam >= 0; C x >= l active: lam <= 0
-        if (lam[m0 + i] < -tol) if upper[i] else (lam[m0 + i] > tol):
-            return INFEASIBLE
-    return ACCEPTED
+    solves = 0
+    if start_at_x:
+        for i in range(n):
+            if not np.isfinite(x[i]):  # (non-finite data: no verdict either way)
+                return SINGULAR, k, solves
+    for it in range(max_iter + 1):
+        m = m0 + k
+        held[:] = False
+        for i in range(k):
+            held[rows[i]] = True
+        if not (it == 0 and start_at_x):
+            if solves == max_iter:
+                return INFEASIBLE, k, solves
+            for i in range(k):
+                for j in range(n):
+                    A_ext[m0 + i, j] = C[rows[i], j]
+                b_ext[m0 + i] = u[rows[i]] if upper[i] else l[rows[i]]
+            solves += 1
+            out = _kkt(H, g, A_ext[:m], b_ext[:m], C, l, u, tol, n_force_rows, L, Y[:m],
+                       S_flat[:m * m].reshape((m, m)), w, r, r_eq[:m], dx, dlam[:m], cpl, idx,
+                       nc, has_f[:m], nv, x, lam[:m])
+            if out == SINGULAR:
+                return SINGULAR, k, solves
+        row, up = _most_violated(C, l, u, x, tol, nv, n_force_rows, held)
+        if row >= 0:
+            if k == max_rows:
+                return INFEASIBLE, k, solves
+            rows[k], upper[k] = row, up
+            k += 1
+            continue
+        drop, drop_v = -1, tol  # C x <= u held: lam >= 0; C x >= l held: lam <= 0
+        for i in range(k):
+            wrong = -lam[m0 + i] if upper[i] else lam[m0 + i]
+            if wrong > drop_v:
+                drop, drop_v = i, wrong
+        if drop < 0:
+            return ACCEPTED, k, solves
+        k -= 1
+        rows[drop], upper[drop] = rows[k], upper[k]
+    return INFEASIBLE, k, solves
 
 
-def active_set_solve(H: np.ndarray, g: np.ndarray, A: np.ndarray, b: np.ndarray, C: np.ndarray,
-                     l: np.ndarray, u: np.ndarray, tol: float, active: ActiveSet, x: np.ndarray,
-                     n_force_rows: int = 0) -> int:
-    """kkt_solve with the rows of `active` as equalities (C_i x = u_i, or l_i): ACCEPTED if
-    every other row holds to tol and every active row's multiplier has its sign (>= -tol at an
-    upper bound, <= tol at a lower one): the KKT conditions of the QP, so x is its optimum.
-    """
-    k = active.k
-    m = A.shape[0] + k
+def active_set_iterate(H: np.ndarray, g: np.ndarray, A: np.ndarray, b: np.ndarray,
+                       C: np.ndarray, l: np.ndarray, u: np.ndarray, tol: float,
+                       active: ActiveSet, x: np.ndarray, n_force_rows: int = 0,
+                       max_iter: int = 8, start_at_x: bool = False) -> int:
+    """From the rows of `active` (the last solution's), a guess-and-check active set: each
+    solve holds the current rows as equalities (C_i x = u_i, or l_i); the most violated other
+    row joins, or the held row whose multiplier has the wrong sign the most leaves, until every
+    other row holds to tol and every held row's multiplier has its sign (>= -tol at an upper
+    bound, <= tol at a lower one): the KKT conditions of the QP, so x is its optimum
+    (ACCEPTED). Else INFEASIBLE (max_iter solves or active.max_rows rows, no verdict) or
+    SINGULAR (held rows dependent), and the caller solves the QP otherwise. active.k and rows
+    are left as the last guess (the next tick starts there when accepted); active.solves counts
+    the KKT solves of the call.
+
+    start_at_x: x already holds the optimum with active's rows held (kkt_solve's, k = 0)."""
     buf = active.buf
-    return _active(H, g, A, b, C, l, u, tol, n_force_rows, active.rows, active.upper, k,
-                   active.A[:m], active.b[:m], buf.L, buf.Y[:m], active.S[:m * m].reshape(m, m),
-                   buf.w, buf.r, buf.r_eq[:m], buf.dx, buf.dlam[:m], buf.cpl, buf.idx, buf.nc,
-                   buf.has_f[:m], buf.nv, x, buf.lam[:m])
+    out, active.k, active.solves = _iterate(
+        H, g, A, b, C, l, u, tol, n_force_rows, active.rows, active.upper, active.k,
+        start_at_x, max_iter, active.A, active.b, buf.L, buf.Y, active.S, buf.w, buf.r,
+        buf.r_eq, buf.dx, buf.dlam, buf.cpl, buf.idx, buf.nc, buf.has_f, buf.nv, x, buf.lam,
+        active.held[:C.shape[0]])
+    return out
 
 
 class ActiveSet:
     """Up to `max_rows` inequality rows held as equalities (rows (max_rows,) into C, upper
     (max_rows,) bool: the upper bound, else the lower; the first k are in use), with the
-    scratch of active_set_solve for a QP of n variables (nv vdot) and n_eq equalities."""
+    scratch of active_set_iterate for a QP of n variables (nv vdot) and n_eq equalities."""
 
     def __init__(self, n: int, nv: int, n_eq: int, max_rows: int):
         self.max_rows, self.k = max_rows, 0
@@ -325,6 +392,12 @@ class ActiveSet:
         self.buf = KKTBuffers(n, nv, m)
         self.A, self.b = np.zeros((m, n)), np.zeros(m)
         self.S = np.zeros(m * m)
+        self.held = np.zeros(0, dtype=np.bool_)  # sized by ModeQP to its rows (size_rows)
+        self.solves = 0  # KKT solves of the last active_set_iterate
+
+    def size_rows(self, n_rows: int) -> None:
+        """The scratch flag per inequality row of the QP (n_rows rows of C)."""
+        self.held = np.zeros(n_rows, dtype=np.bool_)
 
     def take(self, C: np.ndarray, l: np.ndarray, u: np.ndarray, x: np.ndarray, z: np.ndarray,
              z_min: float = 1e-8, gap: float = 1e-5) -> None:

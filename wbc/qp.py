@@ -11,8 +11,10 @@ order) and the world-frame force (3,) N at each of the 4 corners of each stance 
 
 Most ticks no inequality binds, and then the optimum is the equality-constrained one: each tick
 first solves the KKT system directly and checks every inequality row (`solve_fast`, wbc.kkt).
-If one is violated, the rows active at the last ProxQP solution are tried as equalities
-(`solve_active`: exact if the other rows hold and the multipliers have their signs). Else ProxQP
+If one is violated, `solve_active` guesses the active rows, starting from the last solution's:
+it holds them as equalities, adds the most violated other row or drops the held row whose
+multiplier has the wrong sign, and stops when the KKT conditions hold (exact: the other rows
+hold and the multipliers have their signs) or after ACTIVE_SOLVES solves. Else ProxQP
 solves the problem without the torque rows (`solve_free`), which are
 rarely active and most of the inequality rows; only when the resulting torques leave their limits
 does the controller solve the whole problem (`solve`). Each is the same strictly convex problem
@@ -29,6 +31,7 @@ from wbc.types import SIDES
 
 KKT_TOL = 1e-9  # N (force rows) or N m (torque rows) granted to the inequality rows by solve_fast
 MAX_ACTIVE = 24  # rows solve_active holds as equalities at most (11 seen in single support)
+ACTIVE_SOLVES = 8  # KKT solves solve_active tries before ProxQP (each ~15 us, ProxQP ~500 us)
 
 
 def friction_rows(mu: float) -> np.ndarray:
@@ -61,9 +64,11 @@ class ModeQP:
         self.qp_free = _Workspace(self.n, self.n_eq, self.n_fric, cfg, warm=True)
         self.x = np.zeros(self.n)
         self.kkt = kkt.KKTBuffers(self.n, nv, self.n_eq)
+        self._fast_outcome = kkt.ACCEPTED
         self._fast = kkt.kkt_solver(self.H, self.g, self.A, self.b, self.C, self.l, self.u,
                                     KKT_TOL, self.kkt, self.x, self.n_fric)
         self.active = kkt.ActiveSet(self.n, nv, self.n_eq, MAX_ACTIVE)
+        self.active.size_rows(self.n_in)
 
     def _friction(self, cfg) -> None:
         """Constant rows of the friction pyramids and normal-force bounds (world, flat ground)."""
@@ -83,16 +88,20 @@ class ModeQP:
     def solve_fast(self) -> bool:
         """x <- the equality-constrained optimum; True if it satisfies every inequality row
         (torque rows included) to KKT_TOL, i.e. it is the whole problem's optimum (wbc.kkt)."""
-        return self._fast() == kkt.ACCEPTED  # kkt.kkt_solve on this mode's buffers
+        self._fast_outcome = self._fast()  # kkt.kkt_solve on this mode's buffers
+        return self._fast_outcome == kkt.ACCEPTED
 
     def solve_active(self) -> bool:
-        """x <- the optimum with the rows active at the last ProxQP solution held as
-        equalities; True if it satisfies every other row and the multipliers' signs (the whole
-        problem's KKT conditions, to KKT_TOL: wbc.kkt.active_set_solve)."""
-        if self.active.k == 0:
+        """After a refused solve_fast (x its equality-constrained optimum): x <- the optimum by
+        a guess-and-check active set started from the last solution's active rows (or, with
+        none, from solve_fast's x), at most ACTIVE_SOLVES KKT solves; True once the whole
+        problem's KKT conditions hold to KKT_TOL (wbc.kkt.active_set_iterate)."""
+        if self._fast_outcome == kkt.SINGULAR:  # H, A or the data unusable: ProxQP decides
             return False
-        return kkt.active_set_solve(self.H, self.g, self.A, self.b, self.C, self.l, self.u,
-                                    KKT_TOL, self.active, self.x, self.n_fric) == kkt.ACCEPTED
+        act = self.active
+        return kkt.active_set_iterate(
+            self.H, self.g, self.A, self.b, self.C, self.l, self.u, KKT_TOL, act, self.x,
+            self.n_fric, ACTIVE_SOLVES, start_at_x=act.k == 0) == kkt.ACCEPTED
 
     def solve(self) -> tuple[bool, str, int]:
         """Solve the whole problem; x <- solution. Returns (ok, ProxQP status name,

@@ -50,6 +50,11 @@ BOUNDWALK = [sys.executable, "-m", "scenarios.cli"]
 # the catalogue walks at 1 mm errors and walk-all-disturbances at a 2 ms delay: walk-5s's pc bound
 # 32.3 -> 38.9 mm (its cell's zoh budget 4.1 -> 8.6 mm), walk-all-disturbances-5s's 48.7 ->
 # 47.1 mm; both passed, 0 violations; stand-3s, lip-worst-case and the figures unchanged.
+# Re-recorded when the WBC's active set became a guess-and-check iteration (wbc.kkt.
+# active_set_iterate: ticks ProxQP solved to its eps_abs are now solved exactly): against the
+# previous recording walk-all-disturbances-5s's states moved by at most 2.6e-7 m, its realised
+# cCoP by 1.4e-5 m in one tick, walk-5s's by 8.1e-9 and 4.5e-7 m, stand-3s's by 2.9e-11 and
+# 2.3e-9 m; every utilisation (5 digits), violation count and verdict unchanged.
 TOLERANCE = {"stand-3s": 1e-6, "walk-5s": 1e-6, "walk-all-disturbances-5s": 1e-6}
 # name -> (scenario file of today's catalogue, copied as it was, and the simulated time [s])
 RUNS = {

@@ -1,8 +1,8 @@
 """The WBC's fast path (wbc.kkt) is exact: on recorded closed-loop ticks, every solution it accepts
 satisfies the QP's KKT conditions and equals the whole QP's optimum found by ProxQP at a tight
 tolerance; every tick it refuses has an equality-constrained optimum that does violate a row. The
-same holds for the active-set solve (the last ProxQP solution's active rows as equalities), its
-multipliers' signs included.
+same holds for the active-set solve (a guessed set of rows held as equalities, started from the
+last solution's), its multipliers' signs included.
 
 Recorded states: standing, the single-support manoeuvre (double-support load transfer under a
 ramped normal-force cap, single support, touch-down), standing with the torque limits scaled to a
@@ -10,6 +10,8 @@ quarter (torque rows binding), and a MuJoCo walk with an emergency stop (tests/s
 """
 
 from __future__ import annotations
+
+import itertools
 
 import numpy as np
 import pytest
@@ -35,6 +37,7 @@ class Checker:
     def __init__(self, every: int = 1):
         self.every, self.calls = every, 0
         self.accepted = self.refused = self.active = 0
+        self.torque_rows_held = 0  # accepted active sets that hold a torque-limit row
         self.worst = {"stationarity": 0.0, "equality": 0.0, "inequality": 0.0, "agree": 0.0,
                       "sign": -np.inf}  # sign: the most wrong-signed active multiplier
         self.refused_feasible = 0  # refusals whose numpy KKT solution held every row: a bug
@@ -77,6 +80,7 @@ class Checker:
         act = mode.active
         self.active += 1
         rows, upper = act.rows[:act.k], act.upper[:act.k]
+        self.torque_rows_held += bool(np.any(rows >= mode.n_fric))
         A = np.vstack([mode.A, mode.C[rows]])
         b = np.concatenate([mode.b, np.where(upper, mode.u[rows], mode.l[rows])])
         lam = act.buf.lam[:len(b)]
@@ -161,7 +165,8 @@ def test_fast_path_is_exact_with_torque_limits_binding(talos, monkeypatch):
         c, _ = wbc.measure.true_com(talos)
         talos.mj_data.ctrl[:] = ctrl.step(wbc.WBCCommand(p_c_cmd=c[:2].copy())).tau
         ex.mujoco.mj_step(talos.mj_model, talos.mj_data)
-    assert ctrl.limited_solves > 0 and ctrl.failures == 0
+    # the torque rows bind: solved exactly by the active set holding them, or by the whole QP
+    assert checker.torque_rows_held + ctrl.limited_solves > 0 and ctrl.failures == 0
     assert ctrl.fast_path + ctrl.active_set + ctrl.proxqp_solves == ctrl.ticks == 100
     checker.assert_exact(min_accepted=1)
 
@@ -201,3 +206,66 @@ def test_force_rows_have_no_vdot_part(talos):
     for mode in ctrl.modes.values():
         assert not mode.C[:mode.n_fric, :mode.nv].any()
         assert mode.C[:mode.n_fric, mode.nv:].any()
+
+
+def _brute_force_optimum(H, g, A, b, C, lo, hi):
+    """The QP's optimum by enumerating every choice of active rows (each at its lower or upper
+    bound, or free), solving its KKT system with numpy and keeping the one that is feasible
+    with multipliers of the right sign: independent of wbc.kkt."""
+    n, m0, rows = H.shape[0], A.shape[0], C.shape[0]
+    for choice in itertools.product((None, "l", "u"), repeat=rows):
+        held = [(i, side) for i, side in enumerate(choice) if side is not None]
+        if any((side == "l" and not np.isfinite(lo[i])) or (side == "u" and not np.isfinite(hi[i]))
+               for i, side in held):
+            continue
+        A_e = np.vstack([A] + [C[i:i + 1] for i, _ in held])
+        b_e = np.concatenate([b, [lo[i] if side == "l" else hi[i] for i, side in held]])
+        m = A_e.shape[0]
+        K = np.block([[H, A_e.T], [A_e, np.zeros((m, m))]])
+        if np.linalg.matrix_rank(K) < n + m:
+            continue
+        sol = np.linalg.solve(K, np.concatenate([-g, b_e]))
+        x, mu = sol[:n], sol[n + m0:]
+        cx = C @ x
+        if np.any(cx < lo - 1e-9) or np.any(cx > hi + 1e-9):
+            continue
+        if all((mu_i >= -1e-9) if side == "u" else (mu_i <= 1e-9)
+               for mu_i, (_, side) in zip(mu, held, strict=True)):
+            return x
+    raise AssertionError("no KKT point: the test QP is infeasible")
+
+
+def test_guessed_active_set_reaches_the_brute_force_optimum():
+    """On random strictly convex QPs (6 unknowns, H block-diagonal as the WBC's, 2 equalities,
+    6 two-sided rows), active_set_iterate from an empty guess, and from a wrong one, either
+    returns the optimum found by enumerating every active set (to 1e-9) or declines: it never
+    accepts anything else."""
+    rng = np.random.default_rng(17)
+    accepted = 0
+    for _ in range(60):
+        n, nv, m0, rows = 6, 3, 2, 6
+        H = np.zeros((n, n))
+        for i0, i1 in ((0, nv), (nv, n)):
+            R = rng.normal(size=(i1 - i0, i1 - i0))
+            H[i0:i1, i0:i1] = R @ R.T + 0.5 * np.eye(i1 - i0)
+        g, A, b = rng.normal(size=n), rng.normal(size=(m0, n)), rng.normal(size=m0) * 0.1
+        C = rng.normal(size=(rows, n))
+        lo, hi = -rng.uniform(0.05, 0.6, rows), rng.uniform(0.05, 0.6, rows)
+        x_ref = _brute_force_optimum(H, g, A, b, C, lo, hi)
+        for start in ("empty", "wrong"):
+            act, x = kkt.ActiveSet(n, nv, m0, max_rows=rows), np.zeros(n)
+            act.size_rows(rows)
+            if start == "wrong":
+                act.k = 2
+                act.rows[:2], act.upper[:2] = rng.choice(rows, 2, replace=False), [True, False]
+            else:
+                buf = kkt.KKTBuffers(n, nv, m0)
+                if kkt.kkt_solve(H, g, A, b, C, lo, hi, 1e-12, buf, x) == kkt.ACCEPTED:
+                    np.testing.assert_allclose(x, x_ref, rtol=0, atol=1e-9)
+                    continue
+            out = kkt.active_set_iterate(H, g, A, b, C, lo, hi, 1e-12, act, x, max_iter=30,
+                                         start_at_x=start == "empty")
+            if out == kkt.ACCEPTED:
+                accepted += 1
+                np.testing.assert_allclose(x, x_ref, rtol=0, atol=1e-9)
+    assert accepted >= 60  # most problems are solved, not declined

@@ -243,9 +243,10 @@ def test_bad_stance_is_refused(talos):
         ctrl.step(wbc.WBCCommand(p_c_cmd=np.zeros(2), stance=()))
 
 
-def test_torque_rows_enter_only_when_a_limit_binds(talos):
+def test_torque_rows_enter_only_when_a_limit_binds(talos, monkeypatch):
     """The QP without the torque rows is the whole QP when they are inactive (same solution);
-    when a limit binds, the whole problem is solved and the torques hold the limits."""
+    when a limit binds, the whole problem is solved and the torques hold the limits: by ProxQP
+    (the active-set iteration off), and exactly by the active set holding the torque rows."""
     talos.reset()
     ctrl = wbc.WholeBodyController(talos)
     _tick(talos, ctrl, 50)
@@ -259,12 +260,16 @@ def test_torque_rows_enter_only_when_a_limit_binds(talos):
     # ProxQP eps_abs = 1e-6 on both: forces N, accelerations rad/s^2
     np.testing.assert_allclose(x_free, mode.x, atol=1e-4)
 
-    talos.reset()
-    weak = wbc.WholeBodyController(talos, wbc.WBCConfig(torque_limit_scale=0.25))
-    outs = [_tick(talos, weak, 1) for _ in range(50)]
-    assert weak.limited_solves > 0 and weak.failures == 0
-    # the QP holds the limits itself: no torque needed clipping beyond the solver's tolerance
-    assert max(o.tau_excess for o in outs) < 1e-3
+    for solves, excess in ((0, 1e-3), (wbc.qp.ACTIVE_SOLVES, 1e-8)):
+        monkeypatch.setattr(wbc.qp, "ACTIVE_SOLVES", solves)
+        talos.reset()
+        weak = wbc.WholeBodyController(talos, wbc.WBCConfig(torque_limit_scale=0.25))
+        outs = [_tick(talos, weak, 1) for _ in range(50)]
+        assert weak.failures == 0
+        assert (weak.limited_solves if solves == 0 else weak.active_set) > 0
+        # the QP holds the limits itself: no torque needed clipping beyond the solver's
+        # tolerance (ProxQP's eps_abs, or the active set's KKT_TOL)
+        assert max(o.tau_excess for o in outs) < excess
 
 
 def test_compiled_build_matches_the_numpy_build(talos):
