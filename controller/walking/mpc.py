@@ -98,7 +98,9 @@ __all__ = [
 ]
 
 
-STOP_LATE = 0.4  # a stop past this single-support progress (or in double support) steps once more
+# a stop whose plan (the next t_mpc grid instant) finds the single support past this progress
+# (or a stop in double support) steps once more
+STOP_LATE = 0.3
 # a stop before the first step takes it once the reference DCM is past this fraction of the way
 # from the feet's midpoint to the first stance foot (RobustWalkingMPC.stop gives the figures)
 WEIGHT_SHIFT_STEP = 0.45
@@ -212,12 +214,16 @@ class RobustWalkingMPC(QPAssembly):
         no more steps; the terminal constraint keeps every plan capturable, so the MPC brings the
         robot to rest in the final double support.
 
-        A stop late in a step (single-support progress >= STOP_LATE, or in double support)
-        takes one more step: the DCM, carried forward by the walk, can no longer come to rest
-        between feet a whole step apart (measured on TALOS at 0.2 m/s: the MPC is infeasible and
-        the robot falls from 0.6 of the single support on), but the next step can land beside the
-        other foot (v_cmd = 0), where it can. The foot in the air then lands where planned: moving
-        its target mid-swing jumps the swing reference and slams the sole into the floor.
+        A stop late in a step (single-support progress >= STOP_LATE at the plan the stop acts
+        at, the next t_mpc grid instant; or in double support) takes one more step: the DCM,
+        carried forward by the walk, can no longer come to rest between feet a whole step apart
+        (measured on TALOS at 0.2 m/s: the MPC is infeasible and the robot falls from 0.6 of the
+        single support on), but the next step can land beside the other foot (v_cmd = 0), where
+        it can. The foot in the air then lands where planned: moving its target mid-swing jumps
+        the swing reference and slams the sole into the floor. Decided at the acting plan, not
+        at the ask: a stop asked at progress 0.25-0.35 used to end the walk at a plan already at
+        0.375 (TALOS, -0.05 m/s, tau 20 ms: 2.42 mm realised-input error, 1.39x its cell's
+        budget in validation 7042; the same stops now take the step, 0.44 mm).
 
         A stop before the first step takes that step as its last when, at the plan the stop acts
         at (the first t_mpc grid instant after it), the current plan's reference DCM has gone
@@ -241,12 +247,25 @@ class RobustWalkingMPC(QPAssembly):
             self.timing.stop_step = 0  # the first step is the last
         elif ph.kind == "stand":
             self.timing.t_start = math.inf
-        elif ph.kind == "single" and ph.s < STOP_LATE:
+        elif ph.kind == "single" and self._progress_at_plan(t, ph) < STOP_LATE:
             self.timing.stop_step = ph.step
         elif ph.kind in ("single", "double"):
             self.timing.stop_step = ph.step + 1
             if ph.kind == "single":  # the foot in the air lands where planned (no target jump)
                 self._freeze_step = ph.step
+
+    def _next_plan_time(self, t: float) -> float:
+        """The first MPC grid instant after ``t`` [s] (t itself if no plan was made yet): where
+        a stop asked at t acts (at a grid instant the plan there has solved already)."""
+        plan = self.plan
+        if plan is None:
+            return t
+        t_mpc = self.config.t_mpc
+        return plan.t0 + (math.floor((t - plan.t0) / t_mpc + 1e-9) + 1) * t_mpc
+
+    def _progress_at_plan(self, t: float, ph) -> float:
+        """The single support ph's progress in [0, inf) at the plan a stop at t acts at."""
+        return (self._next_plan_time(t) - ph.t_begin) / self.config.t_single
 
     def _weight_shift_under_way(self, t: float) -> bool:
         """True when the current plan's reference DCM at the plan a stop at ``t`` [s] acts at
@@ -256,9 +275,7 @@ class RobustWalkingMPC(QPAssembly):
         plan = self.plan
         if plan is None:
             return False
-        t_mpc = self.config.t_mpc
-        t_next = plan.t0 + (math.floor((t - plan.t0) / t_mpc + 1e-9) + 1) * t_mpc
-        x_ref, _ = plan.reference_at(t_next)
+        x_ref, _ = plan.reference_at(self._next_plan_time(t))
         xi = x_ref[:, 0] if self.model.model == "pdxp" else dcm(x_ref[:, 0], x_ref[:, 1],
                                                                  self.model.omega)
         g0, g_swing = self.schedule.positions[0], self.schedule.positions[-1]

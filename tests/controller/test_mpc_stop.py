@@ -8,7 +8,7 @@ from controller.certificate import make_certificate, tightening
 from controller.models import CoMModel, Gains, dcm
 from controller.uncertainty import SourceBounds
 from controller.walking import MPCConfig, RobustWalkingMPC
-from controller.walking.mpc import WEIGHT_SHIFT_STEP
+from controller.walking.mpc import STOP_LATE, WEIGHT_SHIFT_STEP
 
 OMEGA, TAU = 3.35, 0.02
 MODEL = CoMModel("pcc", OMEGA)
@@ -78,3 +78,20 @@ def test_a_stop_before_the_first_step_takes_it_once_the_weight_shift_is_well_und
             assert walk.timing.t_start == math.inf and walk.timing.stop_step is None, (t, shift)
         assert steps == (t >= WALK.t_start - 2 * WALK.t_mpc - 1e-9), (t, shift)
     assert seen == {True, False}
+
+
+def test_a_stop_in_single_support_is_late_by_the_progress_at_the_plan_it_acts_at():
+    """A stop asked at progress 0.25 (below STOP_LATE) whose plan, the next grid instant, finds
+    the single support at 0.375 (past it) takes one more step; one whose plan is still below
+    STOP_LATE ends the walk with the step in progress."""
+    t_single, t_mpc = WALK.t_single, WALK.t_mpc
+    asked = WALK.t_start + 0.25 * t_single  # 0.7 s: a grid instant, so it acts at 0.8 s
+    assert math.isclose(asked / t_mpc, round(asked / t_mpc))
+    late = _stopped_at(asked)
+    acting = (late._next_plan_time(asked) - WALK.t_start) / t_single
+    assert 0.25 < STOP_LATE <= acting
+    assert late.timing.stop_step == 1  # step 0 in progress, then one more
+    early_ask = WALK.t_start + 0.05 * t_single  # 0.54 s, acts at the 0.6 s plan (0.125)
+    early = _stopped_at(early_ask)
+    assert (early._next_plan_time(early_ask) - WALK.t_start) / t_single < STOP_LATE
+    assert early.timing.stop_step == 0
