@@ -55,6 +55,11 @@ BOUNDWALK = [sys.executable, "-m", "scenarios.cli"]
 # previous recording walk-all-disturbances-5s's states moved by at most 2.6e-7 m, its realised
 # cCoP by 1.4e-5 m in one tick, walk-5s's by 8.1e-9 and 4.5e-7 m, stand-3s's by 2.9e-11 and
 # 2.3e-9 m; every utilisation (5 digits), violation count and verdict unchanged.
+# Re-recorded at the tenth TALOS calibration (after the late-stop rule at the acting plan): the
+# 25 ms / 0.2 m/s cell's zoh budget 4.98 -> 4.33 mm, so both walks' u_peak and tubes shrink and
+# the MPC plans on the tighter tube: walk-5s u_peak 13.47 -> 12.72 mm, pc bound 34.7 -> 33.0 mm
+# (max error 18.4 -> 17.7 mm); walk-all-disturbances-5s 16.27 -> 15.44 mm, 45.8 -> 43.8 mm
+# (27.2 -> 27.0 mm); both passed, 0 violations; stand-3s, lip-worst-case, figures unchanged.
 TOLERANCE = {"stand-3s": 1e-6, "walk-5s": 1e-6, "walk-all-disturbances-5s": 1e-6}
 # name -> (scenario file of today's catalogue, copied as it was, and the simulated time [s])
 RUNS = {
