@@ -115,7 +115,9 @@ class WholeBodyController:
         self._gains[[kernels.G_KP_BASE, kernels.G_KD_BASE, kernels.G_OMEGA, kernels.G_KP_COM_Z,
                      kernels.G_KD_COM_Z]] = [c.kp_base, c.kd_base, robot.omega, c.kp_com_z,
                                              c.kd_com_z]
-        self._a_base, self._rot3, self._rot3b = np.zeros(3), np.eye(3), np.zeros((3, 3))
+        # a swing target without rotation passes the identity (unread); the 3x3 scratch of both
+        self._a_base, self._no_rotation = np.zeros(3), np.eye(3)
+        self._rot_scratch = np.zeros((3, 3))
         self._w_force = np.array([self.cfg.w_com_xy, self.cfg.w_com_xy, self.cfg.w_com_z,
                                   *(3 * [self.cfg.w_angmom])])
         self._q_ref, self._a_com = np.zeros(pm.nq), np.zeros(3)
@@ -186,13 +188,8 @@ class WholeBodyController:
 
     def _output(self, mode, ok, qp_status, iters, tau, a_com, t0, t1, t2) -> WBCOutput:
         x = mode.x.copy()  # the output's own: vdot and forces are views of it
-        com_acc = np.empty(3)
-        if self.cfg.compiled:
-            kernels.com_acceleration(x, self.nv, self.st.mass, self.gravity, com_acc)
-        else:
-            np.sum(x[self.nv:].reshape(-1, 3), axis=0, out=com_acc)
-            com_acc /= self.st.mass
-            com_acc += self.gravity
+        com_acc = np.empty(3)  # numpy's sum over the corners, bit for bit (tests/wbc)
+        kernels.com_acceleration(x, self.nv, self.st.mass, self.gravity, com_acc)
         f = x[self.nv:].reshape(-1, 4, 3)
         return WBCOutput(
             tau=tau, status="solved" if ok else "fallback", qp_status=qp_status, qp_iter=iters,
@@ -238,7 +235,7 @@ class WholeBodyController:
         self._q_ref[:] = q_ref  # the bound fill reads this buffer (a wrong shape raises here)
         a_com = self._a_com
         kernels.trunk_and_com_refs(st.R_base, _f64(R_ref), st.v, st.com, st.vcom,
-                                   _f64(cmd.p_c_cmd), float(z_ref), self._gains, self._rot3b,
+                                   _f64(cmd.p_c_cmd), float(z_ref), self._gains, self._rot_scratch,
                                    self._a_base, a_com)
         for i in self._swing_rows[key]:
             self._swing_ref(i, cmd.swing.get(SIDES[i], self._hold.get(SIDES[i])))
@@ -265,11 +262,12 @@ class WholeBodyController:
         """self._a_swing[i] <- wbc.tasks.swing_acc_ref of sole index i, compiled."""
         st, cfg = self.st, self.cfg
         rot = target.rotation
+        t_rot = self._no_rotation if rot is None else _f64(rot)
         kernels.swing_ref(st.pos_all[i], st.vel_all[6 * i:6 * i + 6], st.rot_all[i],
                           _f64(target.position), _f64(target.velocity),
-                          _f64(target.acceleration), self._rot3 if rot is None else _f64(rot),
-                          rot is not None, cfg.kp_swing, cfg.kd_swing,
-                          cfg.kp_swing * target.stiffness_xy, self._rot3b, self._a_swing[i])
+                          _f64(target.acceleration), t_rot, rot is not None, cfg.kp_swing,
+                          cfg.kd_swing, cfg.kp_swing * target.stiffness_xy, self._rot_scratch,
+                          self._a_swing[i])
 
     def _diagonal(self, mode: ModeQP) -> np.ndarray:
         """Constant diagonal (n,) of H: regularisation, trunk (3:6) and posture (6:nv) weights."""

@@ -138,15 +138,13 @@ def _backward(L, y, i0, i1, cpl, idx, c0, c1) -> None:
 
 
 @_jit
-def _factor(H, A, nv, L, Y, S, cpl, idx, nc, has_f) -> bool:
-    """L L^T = H (block-diagonal), Y = (L^-1 A^T)^T, S <- Cholesky factor of Y Y^T; False if
-    impossible (H not block-diagonal positive definite, A rank-deficient).
+def _factor_h(H, nv, L, cpl, idx, nc) -> bool:
+    """L L^T = H (block-diagonal); False if H is not block-diagonal positive definite.
 
     Outputs besides: cpl, idx, nc (3,) the coupled indices of each H block (_coupling: block 0
-    idx[nc[0]:nc[1]], block 1 idx[nc[1]:nc[2]]); has_f (n_eq,) whether A's
-    row e has a nonzero force part (else Y's row e is zero in the force columns, skipped).
+    idx[nc[0]:nc[1]], block 1 idx[nc[1]:nc[2]]).
     """
-    n, m = H.shape[0], A.shape[0]
+    n = H.shape[0]
     for i in range(nv):
         for j in range(nv, n):
             if H[i, j] != 0.0 or H[j, i] != 0.0:
@@ -154,9 +152,16 @@ def _factor(H, A, nv, L, Y, S, cpl, idx, nc, has_f) -> bool:
     nc[0] = 0
     nc[1] = _coupling(H, 0, nv, cpl, idx, 0)
     nc[2] = _coupling(H, nv, n, cpl, idx, nc[1])
-    if not (_cholesky(H, L, 0, nv, cpl, idx, nc[0], nc[1])
-            and _cholesky(H, L, nv, n, cpl, idx, nc[1], nc[2])):
-        return False
+    return (_cholesky(H, L, 0, nv, cpl, idx, nc[0], nc[1])
+            and _cholesky(H, L, nv, n, cpl, idx, nc[1], nc[2]))
+
+
+@_jit
+def _factor_eq(A, nv, L, Y, S, cpl, idx, nc, has_f) -> bool:
+    """With H's factor L (_factor_h): Y = (L^-1 A^T)^T, S <- Cholesky factor of Y Y^T; False if
+    A is rank-deficient. has_f (n_eq,) whether A's row e has a nonzero force part (else Y's row
+    e is zero in the force columns, skipped)."""
+    n, m = L.shape[0], A.shape[0]
     for e in range(m):
         y = Y[e]
         for i in range(n):
@@ -181,7 +186,8 @@ def _factor(H, A, nv, L, Y, S, cpl, idx, nc, has_f) -> bool:
 
 @_jit
 def _step(L, Y, S, nv, cpl, idx, nc, has_f, rhs_x, rhs_eq, x, lam, w) -> None:
-    """Solve [H A^T; A 0] [x; lam] = [rhs_x; rhs_eq] with the factors of `_factor`.
+    """Solve [H A^T; A 0] [x; lam] = [rhs_x; rhs_eq] with the factors of `_factor_h` and
+    `_factor_eq`.
 
     x = L^-T (w - Y^T lam) with w = L^-1 rhs_x and S S^T lam = Y w - rhs_eq.
     """
@@ -207,10 +213,29 @@ def _step(L, Y, S, nv, cpl, idx, nc, has_f, rhs_x, rhs_eq, x, lam, w) -> None:
 
 
 @_jit
+def _row_value(C, row, x, nv, n_vdot_free) -> float:
+    """C[row] x, skipping the zero vdot part of the first n_vdot_free rows."""
+    s = 0.0
+    for j in range(nv if row < n_vdot_free else 0, x.shape[0]):
+        s += C[row, j] * x[j]
+    return s
+
+
+@_jit
 def _kkt(H, g, A, b, C, l, u, tol, n_vdot_free, L, Y, S, w, r, r_eq, dx, dlam, cpl, idx, nc,
          has_f, nv, x, lam) -> int:
+    if not _factor_h(H, nv, L, cpl, idx, nc):
+        return SINGULAR
+    return _kkt_factored(H, g, A, b, C, l, u, tol, n_vdot_free, L, Y, S, w, r, r_eq, dx, dlam,
+                         cpl, idx, nc, has_f, nv, x, lam)
+
+
+@_jit
+def _kkt_factored(H, g, A, b, C, l, u, tol, n_vdot_free, L, Y, S, w, r, r_eq, dx, dlam, cpl,
+                  idx, nc, has_f, nv, x, lam) -> int:
+    """_kkt with H's factor (L, cpl, idx, nc) already in place (_factor_h)."""
     n, m = H.shape[0], A.shape[0]
-    if not _factor(H, A, nv, L, Y, S, cpl, idx, nc, has_f):
+    if not _factor_eq(A, nv, L, Y, S, cpl, idx, nc, has_f):
         return SINGULAR
     for i in range(n):
         r[i] = -g[i]
@@ -240,9 +265,7 @@ def _kkt(H, g, A, b, C, l, u, tol, n_vdot_free, L, Y, S, w, r, r_eq, dx, dlam, c
     for e in range(m):
         lam[e] += dlam[e]
     for row in range(C.shape[0]):
-        s = 0.0
-        for j in range(nv if row < n_vdot_free else 0, n):
-            s += C[row, j] * x[j]
+        s = _row_value(C, row, x, nv, n_vdot_free)
         if s < l[row] - tol or s > u[row] + tol:
             return INFEASIBLE
     return ACCEPTED
@@ -272,14 +295,6 @@ def kkt_solver(H: np.ndarray, g: np.ndarray, A: np.ndarray, b: np.ndarray, C: np
     return bound(_kkt, H, g, A, b, C, l, u, float(tol), int(n_force_rows), buf.L, buf.Y, buf.S,
                  buf.w, buf.r, buf.r_eq, buf.dx, buf.dlam, buf.cpl, buf.idx, buf.nc, buf.has_f,
                  int(buf.nv), x, buf.lam)
-
-
-@_jit
-def _row_value(C, row, x, nv, n_force_rows) -> float:
-    s = 0.0
-    for j in range(nv if row < n_force_rows else 0, x.shape[0]):
-        s += C[row, j] * x[j]
-    return s
 
 
 @_jit
@@ -330,10 +345,12 @@ def _iterate(H, g, A, b, C, l, u, tol, n_force_rows, rows, upper, k, start_at_x,
                 for j in range(n):
                     A_ext[m0 + i, j] = C[rows[i], j]
                 b_ext[m0 + i] = u[rows[i]] if upper[i] else l[rows[i]]
+            if solves == 0 and not _factor_h(H, nv, L, cpl, idx, nc):  # H: once a call
+                return SINGULAR, k, solves
             solves += 1
-            out = _kkt(H, g, A_ext[:m], b_ext[:m], C, l, u, tol, n_force_rows, L, Y[:m],
-                       S_flat[:m * m].reshape((m, m)), w, r, r_eq[:m], dx, dlam[:m], cpl, idx,
-                       nc, has_f[:m], nv, x, lam[:m])
+            out = _kkt_factored(H, g, A_ext[:m], b_ext[:m], C, l, u, tol, n_force_rows, L,
+                                Y[:m], S_flat[:m * m].reshape((m, m)), w, r, r_eq[:m], dx,
+                                dlam[:m], cpl, idx, nc, has_f[:m], nv, x, lam[:m])
             if out == SINGULAR:
                 return SINGULAR, k, solves
         row, up = _most_violated(C, l, u, x, tol, nv, n_force_rows, held)
@@ -375,16 +392,17 @@ def active_set_iterate(H: np.ndarray, g: np.ndarray, A: np.ndarray, b: np.ndarra
         H, g, A, b, C, l, u, tol, n_force_rows, active.rows, active.upper, active.k,
         start_at_x, max_iter, active.A, active.b, buf.L, buf.Y, active.S, buf.w, buf.r,
         buf.r_eq, buf.dx, buf.dlam, buf.cpl, buf.idx, buf.nc, buf.has_f, buf.nv, x, buf.lam,
-        active.held[:C.shape[0]])
+        active.held)
     return out
 
 
 class ActiveSet:
     """Up to `max_rows` inequality rows held as equalities (rows (max_rows,) into C, upper
     (max_rows,) bool: the upper bound, else the lower; the first k are in use), with the
-    scratch of active_set_iterate for a QP of n variables (nv vdot) and n_eq equalities."""
+    scratch of active_set_iterate for a QP of n variables (nv vdot), n_eq equalities and
+    n_rows inequality rows."""
 
-    def __init__(self, n: int, nv: int, n_eq: int, max_rows: int):
+    def __init__(self, n: int, nv: int, n_eq: int, max_rows: int, n_rows: int):
         self.max_rows, self.k = max_rows, 0
         self.rows = np.zeros(max_rows, dtype=np.int64)
         self.upper = np.zeros(max_rows, dtype=np.bool_)
@@ -392,12 +410,8 @@ class ActiveSet:
         self.buf = KKTBuffers(n, nv, m)
         self.A, self.b = np.zeros((m, n)), np.zeros(m)
         self.S = np.zeros(m * m)
-        self.held = np.zeros(0, dtype=np.bool_)  # sized by ModeQP to its rows (size_rows)
+        self.held = np.zeros(n_rows, dtype=np.bool_)  # per row of C: held (scratch)
         self.solves = 0  # KKT solves of the last active_set_iterate
-
-    def size_rows(self, n_rows: int) -> None:
-        """The scratch flag per inequality row of the QP (n_rows rows of C)."""
-        self.held = np.zeros(n_rows, dtype=np.bool_)
 
     def take(self, C: np.ndarray, l: np.ndarray, u: np.ndarray, x: np.ndarray, z: np.ndarray,
              z_min: float = 1e-8, gap: float = 1e-5) -> None:

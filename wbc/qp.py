@@ -67,8 +67,7 @@ class ModeQP:
         self._fast_outcome = kkt.ACCEPTED
         self._fast = kkt.kkt_solver(self.H, self.g, self.A, self.b, self.C, self.l, self.u,
                                     KKT_TOL, self.kkt, self.x, self.n_fric)
-        self.active = kkt.ActiveSet(self.n, nv, self.n_eq, MAX_ACTIVE)
-        self.active.size_rows(self.n_in)
+        self.active = kkt.ActiveSet(self.n, nv, self.n_eq, MAX_ACTIVE, self.n_in)
 
     def _friction(self, cfg) -> None:
         """Constant rows of the friction pyramids and normal-force bounds (world, flat ground)."""

@@ -18,7 +18,7 @@ from contextlib import contextmanager
 
 __all__ = ["collect", "collection_between_ticks"]
 
-FULL_EVERY = 100  # collect() calls between two collections of the middle generation too
+FULL_EVERY = 100  # youngest-generation collections between two of the middle generation
 
 
 @contextmanager
@@ -29,7 +29,6 @@ def collection_between_ticks() -> Iterator[None]:
     was_enabled = gc.isenabled()
     gc.freeze()
     gc.disable()
-    _calls[0] = 0
     try:
         yield
     finally:
@@ -38,11 +37,8 @@ def collection_between_ticks() -> Iterator[None]:
             gc.enable()
 
 
-_calls = [0]
-
-
 def collect() -> None:
-    """Collect the youngest generation (the middle one too every FULL_EVERY calls): what the
-    automatic collector would have done, at a point the caller chose."""
-    _calls[0] += 1
-    gc.collect(1 if _calls[0] % FULL_EVERY == 0 else 0)
+    """Collect the youngest generation (the middle one too once FULL_EVERY youngest collections
+    have run since its last: gc's own count of them): what the automatic collector would have
+    done, at a point the caller chose."""
+    gc.collect(1 if gc.get_count()[1] >= FULL_EVERY else 0)

@@ -253,8 +253,7 @@ def test_guessed_active_set_reaches_the_brute_force_optimum():
         lo, hi = -rng.uniform(0.05, 0.6, rows), rng.uniform(0.05, 0.6, rows)
         x_ref = _brute_force_optimum(H, g, A, b, C, lo, hi)
         for start in ("empty", "wrong"):
-            act, x = kkt.ActiveSet(n, nv, m0, max_rows=rows), np.zeros(n)
-            act.size_rows(rows)
+            act, x = kkt.ActiveSet(n, nv, m0, max_rows=rows, n_rows=rows), np.zeros(n)
             if start == "wrong":
                 act.k = 2
                 act.rows[:2], act.upper[:2] = rng.choice(rows, 2, replace=False), [True, False]
