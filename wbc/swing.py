@@ -39,9 +39,16 @@ def _bell(tau: float) -> tuple[float, float, float]:
             384.0 * tau * u * (1.0 - 5.0 * tau + 5.0 * tau**2))
 
 
+def _approach(tau: float) -> tuple[float, float, float]:
+    """g(tau) = tau^3 (tau - 1) and its first two tau-derivatives: g(0) = g'(0) = g''(0) = 0,
+    g(1) = 0, g'(1) = 1 (it turns a vertical speed on at tau = 1 without moving the end)."""
+    return tau**3 * (tau - 1.0), 4.0 * tau**3 - 3.0 * tau**2, 12.0 * tau**2 - 6.0 * tau
+
+
 def swing_trajectory(start: np.ndarray, end: np.ndarray, t: float, duration: float,
                      apex: float = 0.05, land_speed: float = 0.0,
-                     press: float = 0.0, xy_fraction: float = 1.0) -> SwingSample:
+                     press: float = 0.0, xy_fraction: float = 1.0,
+                     approach_speed: float = 0.0, approach_time: float = 0.0) -> SwingSample:
     """Sole position/velocity/acceleration at time t (s) of a swing from `start` to `end` (3,) m.
 
     Horizontally and in the start-to-end height change: quintic s(t/T). Vertically on top: a
@@ -54,7 +61,16 @@ def swing_trajectory(start: np.ndarray, end: np.ndarray, t: float, duration: flo
     Soft landing: the height gets -press s(t/T) - land_speed T (t/T)^3 (t/T - 1) (zero rate at
     t = 0; at t = T the sole is `press` m below `end` moving down at `land_speed` m/s), and for
     t > T it keeps descending at land_speed (the caller stops the swing at touch-down).
+
+    Slow approach (approach_speed v_a > 0 m/s, approach_time t_a in (0, T) s): the vertical
+    motion (bell and height change) takes T - t_a and ends h_a = v_a t_a above `end`, already
+    descending at v_a; the sole then goes straight down at v_a, reaching `end` at T and going on
+    below it after T (the caller stops it at touch-down). The sole meets the floor at v_a,
+    wherever within h_a of `end` the floor (or the sole's tracking error) really puts it.
     """
+    if approach_speed > 0.0 and 0.0 < approach_time < duration:
+        return _with_approach(start, end, t, duration, apex, xy_fraction,
+                              approach_speed, approach_time)
     # plain floats, axis by axis: the same operations in the same order as with (3,) arrays,
     # without the ~40 small numpy calls (15 us a step of every swing)
     p0 = np.asarray(start, float).tolist()
@@ -85,3 +101,23 @@ def swing_trajectory(start: np.ndarray, end: np.ndarray, t: float, duration: flo
             vel[2] -= press * ds / T + v * (4.0 * tau**3 - 3.0 * tau**2)
             acc[2] -= press * dds / T**2 + v * (12.0 * tau**2 - 6.0 * tau) / T
     return SwingSample(position=np.array(pos), velocity=np.array(vel), acceleration=np.array(acc))
+
+
+def _with_approach(start, end, t, duration, apex, xy_fraction, v_a, t_a) -> SwingSample:
+    """swing_trajectory with a slow vertical approach (see there)."""
+    t1 = duration - t_a  # the vertical motion's end [s]
+    base = swing_trajectory(start, end, t, t1, apex=apex, xy_fraction=xy_fraction * duration / t1
+                            if xy_fraction < 1.0 else duration / t1)
+    pos, vel, acc = base.position, base.velocity, base.acceleration
+    h_a = v_a * t_a
+    if t >= t1:  # the approach: straight down at v_a through `end` (at t = duration)
+        pos[2] = float(end[2]) + h_a - v_a * (t - t1)
+        vel[2], acc[2] = -v_a, 0.0
+        return base
+    tau = max(t / t1, 0.0)
+    s, ds, dds = _quintic(tau)
+    g, dg, ddg = _approach(tau)
+    pos[2] += h_a * s - v_a * t1 * g
+    vel[2] += h_a * ds / t1 - v_a * dg
+    acc[2] += h_a * dds / t1**2 - v_a * ddg / t1
+    return base

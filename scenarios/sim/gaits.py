@@ -56,6 +56,19 @@ def other(side: str) -> str:
 # with the MPC's cCoP in the new foot over the double support, was measured worse (zoh near
 # lift-offs 0.62 -> 1.2-2 mm at tau 10 ms, 2.9 -> 4.9 mm at 2 ms): the WBC then realises the
 # cCoP away from the true CoP through angular momentum (branch contact-events-liftoff-experiment).
+# A slow approach (APPROACH_SPEED v_a over the swing's last APPROACH_S, wbc.swing_trajectory) with
+# the landed sole held at TOUCH_N until LOAD_LEAD before the schedule (then the ramp) was measured
+# (2026-12-17) on the ten walks of the ninth calibration with the largest zoh error and on the
+# standard set (tools.contact_events --make). 2 mm/s over 50 ms, lead 15 ms: the ten's zoh maxima
+# median 1.41 -> 0.62 mm (max 1.58 -> 0.97), but the sole still meets the floor ~21 ms early (it
+# leads its reference by ~40 um), its load starts in one step at the ramp (instantaneous spikes
+# median 8.4 -> 19.5 mm) and on the standard set every walk got worse (zoh 0.24 -> 0.38 mm at
+# seed 11, 2.51 -> 25.2 mm at tau 2 ms with 1 bound and 3 assumption violations, spikes 5 ->
+# 32-70 mm). 4 mm/s over 30 ms, no hold: the ten 1.41 -> 1.10 mm, the standard set mixed (tau 2 ms
+# 2.51 -> 5.61 mm, a 33 mm spike at one stop). Neither is used: both default to off.
+APPROACH_SPEED = 0.0  # m/s
+APPROACH_S = 0.0  # s
+LOAD_LEAD = None  # s, or None: the ramp starts at the touch-down
 LAND_SPEED = 0.0  # m/s
 LAND_PRESS = 0.0  # m
 TOUCH_N = 5.0  # N
@@ -241,10 +254,12 @@ class WalkingGait:
         self.modelled_swing = side
         T = self.config.t_single
         smp = swing_trajectory(self.lift_off[side], self.target, t - self.t_lift, T,
-                               land_speed=LAND_SPEED, press=LAND_PRESS, xy_fraction=XY_FRACTION)
+                               land_speed=LAND_SPEED, press=LAND_PRESS, xy_fraction=XY_FRACTION,
+                               approach_speed=APPROACH_SPEED, approach_time=APPROACH_S)
         pos, vel = smp.position, smp.velocity
         late = t - self.t_lift - T
-        if late > 0.0 and LAND_SPEED == 0.0:  # a late touch-down: go down slowly until contact
+        # a late touch-down: go down slowly until contact (the approach goes on down itself)
+        if late > 0.0 and LAND_SPEED == 0.0 and APPROACH_SPEED == 0.0:
             pos[2] -= LATE_SPEED * late
             vel[2] = -LATE_SPEED
         # once the horizontal quintic has ended, its position gain fades out over XY_DAMP_S: the
@@ -261,11 +276,14 @@ class WalkingGait:
 
     def _caps(self, t: float) -> dict[str, float]:
         """Normal-force caps N: a sole that touched down LOAD_S ago or less is loaded from
-        TOUCH_N up to the weight over LOAD_S."""
+        TOUCH_N up to the weight over LOAD_S (from LOAD_LEAD before the schedule at the
+        earliest, if set)."""
         caps = {}
         for side, t_down in self.landed.items():
+            if LOAD_LEAD is not None:
+                t_down = max(t_down, self.t_land - LOAD_LEAD)
             if t - t_down < LOAD_S:
-                caps[side] = TOUCH_N + (t - t_down) / LOAD_S * self.weight
+                caps[side] = TOUCH_N + max(t - t_down, 0.0) / LOAD_S * self.weight
         return caps
 
     def stop(self, t: float) -> None:

@@ -389,3 +389,42 @@ def test_swing_with_early_horizontal_end_descends_vertically():
                                    atol=1e-3)
     mid = wbc.swing_trajectory(p0, p1, 0.425 * T, T, xy_fraction=0.85)
     np.testing.assert_allclose(mid.position[:2], 0.5 * p1[:2], atol=1e-12)
+
+
+def test_slow_approach_swing_ends_descending_at_the_approach_speed():
+    """The approach (wbc.swing_trajectory approach_speed / approach_time): velocity and
+    acceleration are the derivatives of the position (central differences, h = 1 us, atol
+    1e-6 m/s and 1e-4 m/s^2), the sole starts at rest, is h_a = v_a t_a above the end at
+    T - t_a moving down at exactly v_a, crosses the end height at T and goes on down at v_a;
+    the horizontal motion ends at xy_fraction T, and below h_a the sole never moves faster
+    than v_a (it meets a floor anywhere within h_a of the end at v_a)."""
+    rng = np.random.default_rng(5)
+    for _ in range(5):
+        p0 = np.array([0.0, 0.0, rng.uniform(-0.01, 0.01)])
+        p1 = np.array([rng.uniform(-0.3, 0.3), rng.uniform(-0.05, 0.05), 0.0])
+        T, v_a, t_a, xyf = 0.8, rng.uniform(0.001, 0.005), rng.uniform(0.02, 0.08), 0.85
+
+        def at(t, p0=p0, p1=p1, T=T, v_a=v_a, t_a=t_a, xyf=xyf):
+            return wbc.swing_trajectory(p0, p1, t, T, xy_fraction=xyf, approach_speed=v_a,
+                                        approach_time=t_a)
+
+        h = 1e-6
+        for t in np.linspace(1e-3, T + 0.05, 41):
+            s, sp, sm = at(t), at(t + h), at(t - h)
+            np.testing.assert_allclose((sp.position - sm.position) / (2 * h), s.velocity,
+                                       atol=1e-6)
+            np.testing.assert_allclose((sp.velocity - sm.velocity) / (2 * h),
+                                       s.acceleration, atol=1e-4)
+        np.testing.assert_allclose(at(0.0).position, p0, atol=1e-12)
+        np.testing.assert_allclose(at(0.0).velocity, 0.0, atol=1e-12)
+        start = at(T - t_a)
+        np.testing.assert_allclose(start.position, p1 + np.array([0.0, 0.0, v_a * t_a]), atol=1e-12)
+        np.testing.assert_allclose(start.velocity, [0.0, 0.0, -v_a], atol=1e-12)
+        np.testing.assert_allclose(at(T).position, p1, atol=1e-12)
+        np.testing.assert_allclose(at(T + 0.03).position, p1 - np.array([0.0, 0.0, 0.03 * v_a]),
+                                   atol=1e-12)
+        np.testing.assert_allclose(at(xyf * T).position[:2], p1[:2], atol=1e-12)
+        for t in np.linspace(0.5 * T, T, 501):
+            s = at(t)
+            if s.position[2] - p1[2] < v_a * t_a:
+                assert abs(s.velocity[2]) <= v_a * (1 + 1e-9) + 1e-12
