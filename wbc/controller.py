@@ -161,7 +161,11 @@ class WholeBodyController:
         mode = self.modes[key]
         a_com = self._build(mode, cmd)
         t1 = time.perf_counter()
-        if mode.solve_fast():  # no inequality binds: the KKT solution is the optimum
+        if mode.solve_binding():  # the rows that bound last tick bind again: the optimum
+            self.active_set += 1
+            ok, qp_status, iters = True, ACTIVE_SET, mode.active.solves
+            tau = self._torques(mode)
+        elif mode.solve_fast():  # no inequality binds: the KKT solution is the optimum
             self.fast_path += 1
             ok, qp_status, iters = True, FAST_PATH, 0
             tau = self._torques(mode)

@@ -366,6 +366,9 @@ def _iterate(H, g, A, b, C, l, u, tol, n_force_rows, rows, upper, k, start_at_x,
             if wrong > drop_v:
                 drop, drop_v = i, wrong
         if drop < 0:
+            for i in range(n):  # NaN compares false: non-finite data would pass every check
+                if not np.isfinite(x[i]):
+                    return SINGULAR, k, solves
             return ACCEPTED, k, solves
         k -= 1
         rows[drop], upper[drop] = rows[k], upper[k]

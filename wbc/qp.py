@@ -10,7 +10,9 @@ order) and the world-frame force (3,) N at each of the 4 corners of each stance 
                -tau_max <= (M vdot + nle - J_c^T f)_act + D (qdot + h vdot)_act <= tau_max
 
 Most ticks no inequality binds, and then the optimum is the equality-constrained one: each tick
-first solves the KKT system directly and checks every inequality row (`solve_fast`, wbc.kkt).
+solves the KKT system directly and checks every inequality row (`solve_fast`, wbc.kkt). After a
+tick whose solution held active rows, the next first tries those rows again (`solve_binding`,
+at most BINDING_SOLVES solves, the same acceptance), since they mostly bind again.
 If one is violated, `solve_active` guesses the active rows, starting from the last solution's:
 it holds them as equalities, adds the most violated other row or drops the held row whose
 multiplier has the wrong sign, and stops when the KKT conditions hold (exact: the other rows
@@ -32,6 +34,9 @@ from wbc.types import SIDES
 KKT_TOL = 1e-9  # N (force rows) or N m (torque rows) granted to the inequality rows by solve_fast
 MAX_ACTIVE = 24  # rows solve_active holds as equalities at most (11 seen in single support)
 ACTIVE_SOLVES = 8  # KKT solves solve_active tries before ProxQP (each ~15 us, ProxQP ~500 us)
+# KKT solves solve_binding tries, from the last tick's active rows, before the fast path: a row
+# that bound last tick mostly binds again (then 1 solve instead of the refused fast path's + 1)
+BINDING_SOLVES = 2
 
 
 def friction_rows(mu: float) -> np.ndarray:
@@ -68,6 +73,7 @@ class ModeQP:
         self._fast = kkt.kkt_solver(self.H, self.g, self.A, self.b, self.C, self.l, self.u,
                                     KKT_TOL, self.kkt, self.x, self.n_fric)
         self.active = kkt.ActiveSet(self.n, nv, self.n_eq, MAX_ACTIVE, self.n_in)
+        self.binding = False  # the last solution held active rows (not the fast path's)
 
     def _friction(self, cfg) -> None:
         """Constant rows of the friction pyramids and normal-force bounds (world, flat ground)."""
@@ -84,10 +90,25 @@ class ModeQP:
         i = self.stance.index(side)
         self.u[20 * i:20 * (i + 1):5] = per_corner
 
+    def solve_binding(self) -> bool:
+        """If the last solution held active rows: x <- the optimum by the active set started
+        from them, at most BINDING_SOLVES KKT solves; True once the KKT conditions hold (the
+        same acceptance as solve_active). False (nothing decided) otherwise: the caller goes
+        on with solve_fast."""
+        act = self.active
+        if not (self.binding and act.k > 0):
+            return False
+        ok = kkt.active_set_iterate(
+            self.H, self.g, self.A, self.b, self.C, self.l, self.u, KKT_TOL, act, self.x,
+            self.n_fric, BINDING_SOLVES) == kkt.ACCEPTED
+        self.binding = ok
+        return ok
+
     def solve_fast(self) -> bool:
         """x <- the equality-constrained optimum; True if it satisfies every inequality row
         (torque rows included) to KKT_TOL, i.e. it is the whole problem's optimum (wbc.kkt)."""
         self._fast_outcome = self._fast()  # kkt.kkt_solve on this mode's buffers
+        self.binding = False
         return self._fast_outcome == kkt.ACCEPTED
 
     def solve_active(self) -> bool:
@@ -98,9 +119,10 @@ class ModeQP:
         if self._fast_outcome == kkt.SINGULAR:  # H, A or the data unusable: ProxQP decides
             return False
         act = self.active
-        return kkt.active_set_iterate(
+        self.binding = kkt.active_set_iterate(
             self.H, self.g, self.A, self.b, self.C, self.l, self.u, KKT_TOL, act, self.x,
             self.n_fric, ACTIVE_SOLVES, start_at_x=act.k == 0) == kkt.ACCEPTED
+        return self.binding
 
     def solve(self) -> tuple[bool, str, int]:
         """Solve the whole problem; x <- solution. Returns (ok, ProxQP status name,
@@ -118,8 +140,9 @@ class ModeQP:
         info = results.info
         self.x[:] = results.x
         ok = info.status == proxqp.QPSolverOutput.PROXQP_SOLVED and bool(np.isfinite(self.x).all())
-        if ok:  # the next tick's solve_active tries these rows
+        if ok:  # the next tick's solve_binding and solve_active try these rows
             self.active.take(self.C, self.l, self.u, self.x, results.z)
+        self.binding = ok
         return ok, info.status.name, int(info.iter)
 
 

@@ -32,7 +32,8 @@ AGREE = 1e-6  # |x_fast - x_proxqp|_inf (ProxQP at eps_abs 1e-10)
 
 
 class Checker:
-    """Wraps ModeQP.solve_fast: each call's outcome is checked against numpy and ProxQP."""
+    """Wraps ModeQP.solve_fast, solve_binding and solve_active: each call's outcome is checked
+    against numpy and ProxQP (`active` counts the accepted active-set solves of both)."""
 
     def __init__(self, every: int = 1):
         self.every, self.calls = every, 0
@@ -44,7 +45,7 @@ class Checker:
         self._tight: dict[tuple, proxqp.dense.QP] = {}
 
     def install(self, monkeypatch) -> None:
-        fast, active = ModeQP.solve_fast, ModeQP.solve_active
+        fast, active, binding = ModeQP.solve_fast, ModeQP.solve_active, ModeQP.solve_binding
 
         def checked(mode: ModeQP) -> bool:
             accepted = fast(mode)
@@ -59,8 +60,15 @@ class Checker:
                 self.check_active(mode)
             return accepted
 
+        def checked_binding(mode: ModeQP) -> bool:
+            accepted = binding(mode)
+            if accepted:
+                self.check_active(mode)
+            return accepted
+
         monkeypatch.setattr(ModeQP, "solve_fast", checked)
         monkeypatch.setattr(ModeQP, "solve_active", checked_active)
+        monkeypatch.setattr(ModeQP, "solve_binding", checked_binding)
 
     def check(self, mode: ModeQP, accepted: bool) -> None:
         H, g, A, b, C, lo, hi = mode.H, mode.g, mode.A, mode.b, mode.C, mode.l, mode.u
@@ -85,7 +93,9 @@ class Checker:
         b = np.concatenate([mode.b, np.where(upper, mode.u[rows], mode.l[rows])])
         lam = act.buf.lam[:len(b)]
         mu = lam[mode.n_eq:]
-        self.worst["sign"] = max(self.worst["sign"], float(np.max(np.where(upper, -mu, mu))))
+        # (no rows held: every row the guess started from was dropped, x the fast path's)
+        wrong = np.where(upper, -mu, mu)
+        self.worst["sign"] = max(self.worst["sign"], float(np.max(wrong, initial=-np.inf)))
         self._kkt(mode, A, b, lam)
 
     def _kkt(self, mode: ModeQP, A: np.ndarray, b: np.ndarray, lam: np.ndarray) -> None:
@@ -147,13 +157,21 @@ def test_fast_path_is_exact_standing(talos, monkeypatch):
 
 
 @pytest.mark.slow
-def test_fast_path_is_exact_through_load_transfer_and_single_support(talos, monkeypatch):
+@pytest.mark.parametrize("binding_first", [True, False])
+def test_fast_path_is_exact_through_load_transfer_and_single_support(talos, monkeypatch,
+                                                                      binding_first):
+    """Every accepted tick is the QP's optimum, with the last tick's active rows tried first
+    (the controller's order) and without (so that the fast path itself is refused often)."""
+    if not binding_first:
+        monkeypatch.setattr(ModeQP, "solve_binding", lambda mode: False)
     checker = Checker(every=2)
     checker.install(monkeypatch)
     log, _ = ex.run_single_support(talos, "left")
     assert log.failures == 0
     checker.assert_exact(min_accepted=2000, min_active=300)
-    assert checker.refused > 100  # the normal-force cap binds while the load is transferred
+    # the normal-force cap binds while the load is transferred: the fast path is refused at
+    # every such tick, or (rows tried first) only where a binding episode starts
+    assert checker.refused > (0 if binding_first else 100)
 
 
 def test_fast_path_is_exact_with_torque_limits_binding(talos, monkeypatch):
