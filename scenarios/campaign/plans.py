@@ -4,7 +4,12 @@ the validation's (the whole envelope afresh, other seeds).
 Each certified field is drawn independently per run: a range uniformly (rounded to the quantum
 its field needs: 1 ms for times, 0.01 m/s for speeds, 0.1 mm for magnitudes), a list of choices
 uniformly, ``"any"`` (the emergency stop) as no stop for half of the runs and a uniform instant
-of the run for the other half. One run in four (the calibration: one in ``corner_every``) is a
+of the run for the other half. In the calibration the stops are stratified by the gait phase
+they fall in instead (``STOP_CLASSES``, in turn over a cell's stopping runs: the weight shift
+before the first lift-off, the first or second half of a single support, a double support; the
+step drawn uniformly among those the run reaches), so that every class of stop is measured by
+design: a rare one (a stop in the 0.5 s before the first step) is not left to chance. One run
+in four (the calibration: one in ``corner_every``) is a
 corner: every magnitude at the top of its
 range (the largest disturbances, the fastest walk of its cell, the longest delay), the events
 that dominate the WBC's error (touch-downs at speed, stops) being kept random. The base of both
@@ -21,7 +26,8 @@ import numpy as np
 from scenarios.campaign.spec import Campaign
 from scenarios.envelope import Envelope, Limit
 
-__all__ = ["calibration_campaign", "corner_scenario", "validation_campaign"]
+__all__ = ["STOP_CLASSES", "calibration_campaign", "corner_scenario", "stop_instant",
+           "validation_campaign"]
 
 # fields a corner run does not push to their top (they are not disturbance magnitudes)
 NOT_MAGNITUDES = ("duration", "walk.steps", "walk.stop_at", "actuation.period",
@@ -54,6 +60,48 @@ def _draw(key: str, limit: Limit, rng: np.random.Generator, corner: bool, durati
             return _tidy(limit.low, key)  # backward walking certified: its fastest is a corner
         return _tidy(limit.high, key)
     return _tidy(float(rng.uniform(limit.low, limit.high)), key)
+
+
+STOP_CLASSES = ("weight_shift", "single_early", "single_late", "double")
+
+
+def _gait_timing() -> tuple[float, float, float]:
+    """(t_start, t_single, t_double) [s] of the campaigns' base walk (the envelope does not
+    certify the schedule, so every run keeps it)."""
+    from scenarios import catalog
+
+    walk = catalog.load("walk").walk
+    return walk.t_start, walk.t_single, walk.t_double
+
+
+def stop_instant(stop_class: str, rng: np.random.Generator, duration: float, steps: int,
+                 timing: tuple[float, float, float]) -> float:
+    """An emergency-stop instant [s, 1 ms quantum] in phase class ``stop_class`` (one of
+    STOP_CLASSES) of a walk of ``steps`` steps with schedule ``timing`` (t_start, t_single,
+    t_double), inside a run of ``duration`` s: the step uniformly among those the walk takes
+    that end inside the run, the instant uniformly in the class's part of it. A run too short
+    for any step gets a weight-shift stop."""
+    t_start, t_single, t_double = timing
+    t_step = t_single + t_double
+    reached = min(int(steps), math.floor((duration - t_start) / t_step))
+    if stop_class == "weight_shift" or reached <= 0:
+        return _tidy(float(rng.uniform(0.0, min(t_start, duration))), "walk.stop_at")
+    t0 = t_start + int(rng.integers(reached)) * t_step
+    window = {"single_early": (0.0, 0.5 * t_single), "single_late": (0.5 * t_single, t_single),
+              "double": (t_single, t_step)}[stop_class]
+    q = _quantum("walk.stop_at")  # kept a quantum off the class's edges after rounding
+    return _tidy(t0 + float(rng.uniform(window[0] + q, window[1] - q)), "walk.stop_at")
+
+
+def _stratify_stops(sets: list[dict], rng: np.random.Generator, duration: float) -> None:
+    """Give the stopping runs of one cell (walk.stop_at >= 0) a stop instant of each class of
+    STOP_CLASSES in turn (stop_instant)."""
+    timing = _gait_timing()
+    stopping = [p for p in sets if p.get("walk.stop_at", -1.0) >= 0.0]
+    for j, params in enumerate(stopping):
+        params["walk.stop_at"] = stop_instant(STOP_CLASSES[j % len(STOP_CLASSES)], rng,
+                                              duration, int(params.get("walk.steps", 10**6)),
+                                              timing)
 
 
 def _class_speed(cell: Limit, speed: Limit, rng: np.random.Generator, corner: bool,
@@ -134,6 +182,7 @@ def calibration_campaign(envelope: Envelope, name: str | None = None,
                 low = top + 0.01
             sets = [_run(envelope, rng, duration, {"tau": tau}, i % every == 0)
                     for i in range(int(plan["runs_per_cell"]))]
+            _stratify_stops(sets, rng, duration)
             for i, params in enumerate(sets):
                 if top is not None:
                     params["walk.speed"] = _class_speed(cell_limit, speed, rng, i % every == 0,

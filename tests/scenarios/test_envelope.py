@@ -344,3 +344,40 @@ def test_validation_corners_sit_at_the_fastest_certified_class_when_the_top_is_e
     speeds = [abs(r.scenario.walk.speed) for r in runs]
     assert all(not envelope.is_excluded(r.scenario.tau, r.scenario.walk.speed) for r in runs)
     assert max(speeds) == pytest.approx(0.1) and speeds.count(0.1) >= 10
+
+
+def _stop_class(t: float, timing: tuple[float, float, float]) -> str:
+    """The gait-phase class of a stop instant, from the schedule alone (an independent read of
+    controller.walking.schedule's timing: standing until t_start, then single / double)."""
+    t_start, t_single, t_double = timing
+    if t < t_start:
+        return "weight_shift"
+    into = (t - t_start) % (t_single + t_double)
+    if into >= t_single:
+        return "double"
+    return "single_early" if into < 0.5 * t_single else "single_late"
+
+
+def test_calibration_stops_cover_every_gait_phase_class_in_every_cell():
+    """Every cell's stopping runs hold each class of STOP_CLASSES in turn (a quarter each, to
+    one run), every stop inside its run and before its walk's last step ends."""
+    from scenarios.campaign.plans import STOP_CLASSES, _gait_timing
+
+    envelope = load_envelope(WALKING)
+    timing = _gait_timing()
+    sched = catalog.load("walk").walk
+    assert timing == (sched.t_start, sched.t_single, sched.t_double)
+    per_cell: dict[str, list[str]] = {}
+    for run in expand(calibration_campaign(envelope)):
+        sc = run.scenario
+        if sc.walk.stop_at is None or sc.walk.stop_at < 0:
+            continue
+        assert 0.0 <= sc.walk.stop_at < sc.duration
+        t_step = sc.walk.t_single + sc.walk.t_double
+        assert sc.walk.stop_at < sc.walk.t_start + sc.walk.steps * t_step
+        key = envelope.cell(sc.tau, sc.walk.speed)
+        per_cell.setdefault(key, []).append(_stop_class(sc.walk.stop_at, timing))
+    assert per_cell
+    for key, classes in per_cell.items():
+        counts = [classes.count(c) for c in STOP_CLASSES]
+        assert max(counts) - min(counts) <= 1, (key, counts)
