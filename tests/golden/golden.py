@@ -60,6 +60,12 @@ BOUNDWALK = [sys.executable, "-m", "scenarios.cli"]
 # the MPC plans on the tighter tube: walk-5s u_peak 13.47 -> 12.72 mm, pc bound 34.7 -> 33.0 mm
 # (max error 18.4 -> 17.7 mm); walk-all-disturbances-5s 16.27 -> 15.44 mm, 45.8 -> 43.8 mm
 # (27.2 -> 27.0 mm); both passed, 0 violations; stand-3s, lip-worst-case, figures unchanged.
+# Re-recorded at the eleventh TALOS calibration (stops stratified by gait phase) and with the WBC
+# trying the last tick's active rows first (the same optimum): the 25 ms / 0.2 m/s cell's zoh
+# budget 4.33 -> 4.71 mm: walk-5s u_peak 12.72 -> 13.16 mm, pc bound 33.0 -> 34.0 mm (max error
+# 17.7 -> 18.1 mm); walk-all-disturbances-5s 15.44 -> 15.61 mm, pc bound 43.8 -> 43.6 mm (its
+# optimal gains re-chosen for the new sources: k 2.319 -> 2.374, lam 0.267 -> 0.272; max error
+# 27.0 -> 26.6 mm); both passed, 0 violations.
 TOLERANCE = {"stand-3s": 1e-6, "walk-5s": 1e-6, "walk-all-disturbances-5s": 1e-6}
 # name -> (scenario file of today's catalogue, copied as it was, and the simulated time [s])
 RUNS = {
