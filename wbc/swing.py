@@ -66,7 +66,8 @@ def swing_trajectory(start: np.ndarray, end: np.ndarray, t: float, duration: flo
     motion (bell and height change) takes T - t_a and ends h_a = v_a t_a above `end`, already
     descending at v_a; the sole then goes straight down at v_a, reaching `end` at T and going on
     below it after T (the caller stops it at touch-down). The sole meets the floor at v_a,
-    wherever within h_a of `end` the floor (or the sole's tracking error) really puts it.
+    wherever within h_a of `end` the floor (or the sole's tracking error) really puts it. The
+    horizontal motion ends at min(xy_fraction T, T - t_a).
     """
     if approach_speed > 0.0 and 0.0 < approach_time < duration:
         return _with_approach(start, end, t, duration, apex, xy_fraction,
