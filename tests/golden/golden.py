@@ -66,6 +66,9 @@ BOUNDWALK = [sys.executable, "-m", "scenarios.cli"]
 # 17.7 -> 18.1 mm); walk-all-disturbances-5s 15.44 -> 15.61 mm, pc bound 43.8 -> 43.6 mm (its
 # optimal gains re-chosen for the new sources: k 2.319 -> 2.374, lam 0.267 -> 0.272; max error
 # 27.0 -> 26.6 mm); both passed, 0 violations.
+# Re-recorded at the twelfth (60 runs a cell): the cell's zoh budget 4.71 -> 4.32 mm: walk-5s
+# u_peak 13.16 -> 12.71 mm, pc bound 34.0 -> 33.0 mm (max error 18.1 -> 17.7 mm);
+# walk-all-disturbances-5s 15.61 -> 15.36 mm, 43.6 -> 43.5 mm (26.6 -> 26.9 mm); both passed.
 TOLERANCE = {"stand-3s": 1e-6, "walk-5s": 1e-6, "walk-all-disturbances-5s": 1e-6}
 # name -> (scenario file of today's catalogue, copied as it was, and the simulated time [s])
 RUNS = {
