@@ -25,6 +25,18 @@ FAST_PATH = "FAST_PATH"  # WBCOutput.qp_status of a tick solved by wbc.kkt (no P
 ACTIVE_SET = "ACTIVE_SET"  # solved by wbc.kkt's guess-and-check active set (qp_iter: its solves)
 
 
+def _solve_exact(mode) -> str | None:
+    """Solve mode's QP by wbc.kkt where it can: FAST_PATH or ACTIVE_SET (mode.x the optimum),
+    or None (ProxQP decides)."""
+    if mode.solve_binding():  # the rows that bound last tick bind again
+        return ACTIVE_SET
+    if mode.solve_fast():  # no inequality binds: the KKT solution is the optimum
+        return FAST_PATH
+    if mode.solve_active():  # a guessed active set met the KKT conditions
+        return ACTIVE_SET
+    return None
+
+
 def _mode_key(stance) -> tuple[str, ...]:
     key = _MODE_KEYS.get(stance) if isinstance(stance, tuple) else None
     if key is not None:
@@ -161,15 +173,12 @@ class WholeBodyController:
         mode = self.modes[key]
         a_com = self._build(mode, cmd)
         t1 = time.perf_counter()
-        if mode.solve_binding():  # the rows that bound last tick bind again: the optimum
-            self.active_set += 1
-            ok, qp_status, iters = True, ACTIVE_SET, mode.active.solves
-            tau = self._torques(mode)
-        elif mode.solve_fast():  # no inequality binds: the KKT solution is the optimum
+        exact = _solve_exact(mode)
+        if exact == FAST_PATH:
             self.fast_path += 1
             ok, qp_status, iters = True, FAST_PATH, 0
             tau = self._torques(mode)
-        elif mode.solve_active():  # a guessed active set met the KKT conditions
+        elif exact == ACTIVE_SET:
             self.active_set += 1
             ok, qp_status, iters = True, ACTIVE_SET, mode.active.solves
             tau = self._torques(mode)

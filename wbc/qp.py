@@ -95,14 +95,9 @@ class ModeQP:
         from them, at most BINDING_SOLVES KKT solves; True once the KKT conditions hold (the
         same acceptance as solve_active). False (nothing decided) otherwise: the caller goes
         on with solve_fast."""
-        act = self.active
-        if not (self.binding and act.k > 0):
+        if not (self.binding and self.active.k > 0):
             return False
-        ok = kkt.active_set_iterate(
-            self.H, self.g, self.A, self.b, self.C, self.l, self.u, KKT_TOL, act, self.x,
-            self.n_fric, BINDING_SOLVES) == kkt.ACCEPTED
-        self.binding = ok
-        return ok
+        return self._active_set(BINDING_SOLVES)
 
     def solve_fast(self) -> bool:
         """x <- the equality-constrained optimum; True if it satisfies every inequality row
@@ -118,10 +113,14 @@ class ModeQP:
         problem's KKT conditions hold to KKT_TOL (wbc.kkt.active_set_iterate)."""
         if self._fast_outcome == kkt.SINGULAR:  # H, A or the data unusable: ProxQP decides
             return False
-        act = self.active
+        return self._active_set(ACTIVE_SOLVES, start_at_x=self.active.k == 0)
+
+    def _active_set(self, solves: int, start_at_x: bool = False) -> bool:
+        """wbc.kkt.active_set_iterate on this mode's buffers from its active rows, at most
+        `solves` KKT solves; True (and `binding`) when it met the KKT conditions."""
         self.binding = kkt.active_set_iterate(
-            self.H, self.g, self.A, self.b, self.C, self.l, self.u, KKT_TOL, act, self.x,
-            self.n_fric, ACTIVE_SOLVES, start_at_x=act.k == 0) == kkt.ACCEPTED
+            self.H, self.g, self.A, self.b, self.C, self.l, self.u, KKT_TOL, self.active,
+            self.x, self.n_fric, solves, start_at_x=start_at_x) == kkt.ACCEPTED
         return self.binding
 
     def solve(self) -> tuple[bool, str, int]:

@@ -98,17 +98,18 @@ def swing_trajectory(start: np.ndarray, end: np.ndarray, t: float, duration: flo
             vel = [0.0, 0.0, -v]
             acc = [0.0, 0.0, 0.0]
         else:
-            pos[2] -= press * s + v * T * tau**3 * (tau - 1.0)
-            vel[2] -= press * ds / T + v * (4.0 * tau**3 - 3.0 * tau**2)
-            acc[2] -= press * dds / T**2 + v * (12.0 * tau**2 - 6.0 * tau) / T
+            g, dg, ddg = _approach(tau)
+            pos[2] -= press * s + v * T * g
+            vel[2] -= press * ds / T + v * dg
+            acc[2] -= press * dds / T**2 + v * ddg / T
     return SwingSample(position=np.array(pos), velocity=np.array(vel), acceleration=np.array(acc))
 
 
 def _with_approach(start, end, t, duration, apex, xy_fraction, v_a, t_a) -> SwingSample:
     """swing_trajectory with a slow vertical approach (see there)."""
     t1 = duration - t_a  # the vertical motion's end [s]
-    base = swing_trajectory(start, end, t, t1, apex=apex, xy_fraction=xy_fraction * duration / t1
-                            if xy_fraction < 1.0 else duration / t1)
+    # the horizontal end stays at xy_fraction of the whole swing (past t1: at t1, clamped)
+    base = swing_trajectory(start, end, t, t1, apex=apex, xy_fraction=xy_fraction * duration / t1)
     pos, vel, acc = base.position, base.velocity, base.acceleration
     h_a = v_a * t_a
     if t >= t1:  # the approach: straight down at v_a through `end` (at t = duration)

@@ -93,10 +93,10 @@ def stop_instant(stop_class: str, rng: np.random.Generator, duration: float, ste
     return _tidy(t0 + float(rng.uniform(window[0] + q, window[1] - q)), "walk.stop_at")
 
 
-def _stratify_stops(sets: list[dict], rng: np.random.Generator, duration: float) -> None:
+def _stratify_stops(sets: list[dict], rng: np.random.Generator, duration: float,
+                    timing: tuple[float, float, float]) -> None:
     """Give the stopping runs of one cell (walk.stop_at >= 0) a stop instant of each class of
-    STOP_CLASSES in turn (stop_instant)."""
-    timing = _gait_timing()
+    STOP_CLASSES in turn (stop_instant, schedule ``timing``)."""
     stopping = [p for p in sets if p.get("walk.stop_at", -1.0) >= 0.0]
     for j, params in enumerate(stopping):
         params["walk.stop_at"] = stop_instant(STOP_CLASSES[j % len(STOP_CLASSES)], rng,
@@ -167,6 +167,7 @@ def calibration_campaign(envelope: Envelope, name: str | None = None,
     duration = float(plan["duration"])
     # the corners set a cell's largest errors: the calibration may sample them more often
     every = int(plan.get("corner_every", CORNER_EVERY))
+    timing = _gait_timing()
     speed = envelope.certified.get("walk.speed")
     runs = []
     for tau in envelope.taus:
@@ -182,7 +183,7 @@ def calibration_campaign(envelope: Envelope, name: str | None = None,
                 low = top + 0.01
             sets = [_run(envelope, rng, duration, {"tau": tau}, i % every == 0)
                     for i in range(int(plan["runs_per_cell"]))]
-            _stratify_stops(sets, rng, duration)
+            _stratify_stops(sets, rng, duration, timing)
             for i, params in enumerate(sets):
                 if top is not None:
                     params["walk.speed"] = _class_speed(cell_limit, speed, rng, i % every == 0,
