@@ -54,21 +54,17 @@ class Checker:
                 self.check(mode, accepted)
             return accepted
 
-        def checked_active(mode: ModeQP) -> bool:
-            accepted = active(mode)
-            if accepted:
-                self.check_active(mode)
-            return accepted
-
-        def checked_binding(mode: ModeQP) -> bool:
-            accepted = binding(mode)
-            if accepted:
-                self.check_active(mode)
-            return accepted
+        def checked_active_set(solve):  # an accepted active-set solve of either entry point
+            def run(mode: ModeQP) -> bool:
+                accepted = solve(mode)
+                if accepted:
+                    self.check_active(mode)
+                return accepted
+            return run
 
         monkeypatch.setattr(ModeQP, "solve_fast", checked)
-        monkeypatch.setattr(ModeQP, "solve_active", checked_active)
-        monkeypatch.setattr(ModeQP, "solve_binding", checked_binding)
+        monkeypatch.setattr(ModeQP, "solve_active", checked_active_set(active))
+        monkeypatch.setattr(ModeQP, "solve_binding", checked_active_set(binding))
 
     def check(self, mode: ModeQP, accepted: bool) -> None:
         H, g, A, b, C, lo, hi = mode.H, mode.g, mode.A, mode.b, mode.C, mode.l, mode.u
