@@ -278,11 +278,12 @@ def support_margin(site_xpos, site_xmat, sites, corners_local, fz, f_contact, co
 
 @_jit
 def floor_contacts(geoms, efc_address, efc_force, frames, pos, n, floor, sole_geoms,
-                   xfrc_applied, com, par, sole_fn, ext_force, cop, pc) -> None:
+                   xfrc_applied, com, par, sole_fn, sole_fxy, ext_force, cop, pc) -> None:
     """One pass over the first n contacts of an elliptic-cone model (a contact's force in its
     frame is efc_force at its first three rows; frames (>= n, 9): rows normal, tangent 1, 2).
 
     sole_fn (ns,) <- sole_normal_forces' sums, in its order of additions (the same bits);
+    sole_fxy (ns, 2) <- the world horizontal force of the floor on each sole;
     ext_force (3,) <- the world force of every floor contact on the robot plus the applied forces
     of bodies 1.. (xfrc_applied (nbody, 6)): what cfrc_ext's force rows sum to (self contacts
     cancel there); cop (2,) <- the normal-force-weighted mean of the floor contact points, NaN
@@ -290,6 +291,7 @@ def floor_contacts(geoms, efc_address, efc_force, frames, pos, n, floor, sole_ge
     omega^2 (realised_ccop's arithmetic), par = (mass, gravity x, gravity y, omega^2)."""
     for s in range(sole_geoms.shape[0]):
         sole_fn[s] = 0.0
+        sole_fxy[s, 0], sole_fxy[s, 1] = 0.0, 0.0
     ext_force[:] = 0.0
     fz_sum, px, py = 0.0, 0.0, 0.0
     for i in range(n):
@@ -308,6 +310,10 @@ def floor_contacts(geoms, efc_address, efc_force, frames, pos, n, floor, sole_ge
             f = (frames[i, k] * efc_force[a] + frames[i, 3 + k] * efc_force[a + 1]
                  + frames[i, 6 + k] * efc_force[a + 2])
             ext_force[k] += sign * f
+            if k < 2:
+                for s in range(sole_geoms.shape[0]):
+                    if geoms[i, 0] == sole_geoms[s] or geoms[i, 1] == sole_geoms[s]:
+                        sole_fxy[s, k] += sign * f
             if k == 2:
                 fz_sum += sign * f
                 px += pos[i, 0] * sign * f

@@ -243,6 +243,7 @@ class FloorForces:
     ``mj_step``; then, of the step's forward pass:
 
     sole_fn (2,) N: the soles' normal forces in SIDES order (the bits of sole_normal_forces);
+    sole_fxy (2, 2) N: the floor's horizontal force on each sole, world, in SIDES order;
     cop (2,) m: the true CoP (true_cop, NaN with no contact); pc (2,) m: the realised cCoP
     (realised_ccop, from the contacts plus xfrc_applied: cfrc_ext's sum without
     mj_rnePostConstraint); margin m: the true CoP's distance inside the support polygon, the
@@ -259,6 +260,7 @@ class FloorForces:
             raise ValueError("FloorForces: elliptic cones only (robots/ sets them)")
         self.robot = robot
         self.sole_fn, self.cop, self.pc = np.zeros(len(SIDES)), np.zeros(2), np.zeros(2)
+        self.sole_fxy = np.zeros((len(SIDES), 2))
         self.ext_force = np.zeros(3)
         self._soles = np.array([robot.mj_sole_geoms[s] for s in SIDES],
                                dtype=robot.mj_data.contact.geom.dtype)
@@ -275,7 +277,7 @@ class FloorForces:
         kernels.floor_contacts(con.geom, con.efc_address, d.efc_force, con.frame, con.pos,
                                d.ncon, robot.mj_floor_geom, self._soles, d.xfrc_applied,
                                d.subtree_com[self._root], self._par, self.sole_fn,
-                               self.ext_force, self.cop, self.pc)
+                               self.sole_fxy, self.ext_force, self.cop, self.pc)
         self.margin = kernels.support_margin(d.site_xpos, d.site_xmat, self._sites,
                                              self._corners, self.sole_fn, CONTACT_N, self.cop)
 

@@ -54,13 +54,15 @@ def test_true_cop_is_the_normal_force_weighted_mean_of_the_contact_points():
 def test_floor_forces_equal_the_separate_measurements():
     """FloorForces (one compiled pass per step, the plant's) gives the gait's sole forces bit for
     bit and the true CoP and realised cCoP of true_cop and realised_ccop (cfrc_ext) to 1e-12,
-    with an applied push and the cCoP moving over the soles; soles_only agrees with the
+    each sole's horizontal force that of mj_contactForce contact by contact (contact_forces) to
+    1e-9 N, with an applied push and the cCoP moving over the soles; soles_only agrees with the
     per-contact reading."""
     robot = robots.load("talos")
     robot.reset()
     ctrl = WholeBodyController(robot)
     floor = measure.FloorForces(robot)
-    worst_cop = worst_pc = 0.0
+    worst_cop = worst_pc = worst_fxy = largest_fxy = 0.0
+    sole_of = {g: i for i, g in enumerate(robot.mj_sole_geoms[s] for s in measure.SIDES)}
     for k in range(400):
         c, _ = measure.true_com(robot)
         offset = 0.03 * np.array([np.sin(0.05 * k), np.cos(0.07 * k)])
@@ -72,10 +74,17 @@ def test_floor_forces_equal_the_separate_measurements():
         assert floor.sole_forces() == measure.sole_normal_forces(robot)
         worst_cop = max(worst_cop, float(np.abs(floor.cop - measure.true_cop(robot)).max()))
         worst_pc = max(worst_pc, float(np.abs(floor.pc - measure.realised_ccop(robot)).max()))
+        fxy = np.zeros((len(measure.SIDES), 2))
+        for g, _, f in measure.contact_forces(robot):
+            if g in sole_of:
+                fxy[sole_of[g]] += f[:2]
+        worst_fxy = max(worst_fxy, float(np.abs(floor.sole_fxy - fxy).max()))
+        largest_fxy = max(largest_fxy, float(np.abs(fxy).max()))
         soles = set(robot.mj_sole_geoms.values())
         assert measure.soles_only(robot) == all(
             g in soles for g, _, _ in measure.contact_forces(robot))
     assert worst_cop < 1e-12 and worst_pc < 1e-12
+    assert worst_fxy < 1e-9 and largest_fxy > 1.0  # the push loaded the soles sideways
 
 
 def test_floor_forces_with_nothing_on_the_floor():
@@ -87,4 +96,5 @@ def test_floor_forces_with_nothing_on_the_floor():
     floor.update()
     assert robot.mj_data.ncon == 0 and measure.soles_only(robot)
     assert np.all(floor.sole_fn == 0.0) and np.all(np.isnan(floor.cop))
+    assert np.all(floor.sole_fxy == 0.0)
     np.testing.assert_allclose(floor.pc, measure.realised_ccop(robot), atol=1e-12)
