@@ -42,6 +42,8 @@ class RobotConfig:
         (used when armature_from_srdf) does not give. Set identically in both models.
     swing_gains: (kp 1/s^2, kd 1/s) of the whole-body controller's swing-sole task for this
         robot, where its wbc.WBCConfig leaves them unset (None: wbc.types.SWING_GAINS).
+    landing_window: s after a detected touch-down during which the WBC's input cancels the
+        landing sole's unplanned horizontal force (scenarios.sim.gaits, LANDING_GAIN); 0: off.
     """
 
     name: str
@@ -55,6 +57,7 @@ class RobotConfig:
     armature: float = 0.0
     armature_from_srdf: bool = False
     swing_gains: tuple[float, float] | None = None
+    landing_window: float = 0.0
 
 
 # Measured cCoP convergence rate on the compliant ground, 1/s (tools.identify_gamma: a 2 cm
@@ -129,6 +132,13 @@ TALOS = RobotConfig(
     # the MPC's cCoP step); a swing that only ends earlier did not reproduce the gain, so the
     # mechanism is not isolated. G1 keeps the default (625 / 50 there: 22 -> 150 um s).
     swing_gains=(625.0, 50.0),
+    # The touch-down force compensation (scenarios.sim.gaits, "Touch-down force compensation"):
+    # walk at 0.2 m/s, tau 20 ms, backward touch-downs' zoh maxima 1.41-1.53 -> 0.59-0.62 mm,
+    # forward 0.32-0.33 -> 0.31-0.33 mm. G1 keeps it off: there (gain 1, before the hold) its
+    # zoh maxima went 0.72-0.75 -> 0.23-0.24 mm, but the MPC's cCoP step at the next
+    # double-support start was then realised 19-40 mm off for a millisecond (5 mm without), the
+    # window open or closed there; not understood.
+    landing_window=0.015,
     soles={
         "left": SoleConfig("leg_left_6_link", "left_sole_link", **_TALOS_SOLE),
         "right": SoleConfig("leg_right_6_link", "right_sole_link", **_TALOS_SOLE),

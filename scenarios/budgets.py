@@ -139,9 +139,10 @@ def envelope_budget(envelope, scenario: Scenario) -> WBCBudget:
     calibrated = [k for k in table["cells"] if k in own]
     if key not in table["cells"] and calibrated:
         # an uncertified run (a tau outside, or an excluded cell the calibration skipped) takes
-        # the nearest calibrated cell: tau first, then the speed class
+        # the nearest calibrated cell: tau first, then the direction, then the speed class
         key = min(calibrated, key=lambda k: (abs(own[k][0] - scenario.tau),
-                                             abs(own[k][1] - abs(speed))))
+                                             (own[k][1] < 0) != (speed < 0),
+                                             abs(abs(own[k][1]) - abs(speed))))
     tau = own.get(key, (scenario.tau, 0.0))[0]
     cell = table["cells"].get(key)
     if cell is None:

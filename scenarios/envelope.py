@@ -103,14 +103,32 @@ class Envelope:
         """Upper ends of the speed classes [m/s] (|walk.speed|), increasing; () when standing."""
         return tuple(float(s) for s in self.calibration.get("speed_classes", ()))
 
+    @property
+    def speed_signs(self) -> tuple[float, ...]:
+        """The walking directions the budget cells are split by: (1.0, -1.0), forward
+        (walk.speed >= 0) and backward (< 0), when the calibration declares ``split_direction =
+        true``; (1.0,) otherwise (a speed class then bounds |walk.speed| in either direction).
+        Backward touch-downs meet the floor harder than forward ones (README "Backward walking
+        sets the 0.2 m/s budgets"), so one table for both gives forward walks the backward
+        budget."""
+        return (1.0, -1.0) if self.splits_direction else (1.0,)
+
+    @property
+    def splits_direction(self) -> bool:
+        """Forward and backward walks have budget cells of their own (``split_direction``)."""
+        return bool(self.calibration.get("split_direction"))
+
     def cell(self, tau: float, speed: float) -> str:
-        """The budget cell of a run: ``tau=0.01`` or ``tau=0.01,speed<=0.2``."""
+        """The budget cell of a run: ``tau=0.01``, ``tau=0.01,speed<=0.2`` or, split by
+        direction, ``tau=0.01,speed<=0.2,backward`` (walk.speed < 0) / ``...,forward``."""
         key = f"tau={tau:g}"
-        for top in self.speed_classes:
-            if abs(speed) <= top + 1e-9:
-                return f"{key},speed<={top:g}"
-        if self.speed_classes:
-            return f"{key},speed<={self.speed_classes[-1]:g}"
+        if not self.speed_classes:
+            return key
+        top = next((t for t in self.speed_classes if abs(speed) <= t + 1e-9),
+                   self.speed_classes[-1])
+        key = f"{key},speed<={top:g}"
+        if self.splits_direction:
+            key += ",backward" if speed < 0 else ",forward"
         return key
 
     @property
@@ -124,11 +142,24 @@ class Envelope:
         return hashlib.sha256(text.encode()).hexdigest()
 
     def cells(self) -> dict[str, tuple[float, float]]:
-        """Every budget cell: key -> (tau [s], the fastest |walk.speed| of its class [m/s],
-        capped at the certified maximum; 0 when standing)."""
+        """Every budget cell: key -> (tau [s], the fastest walk.speed of its class [m/s], capped
+        at the certified maximum in its direction, negative for a backward cell; 0 when
+        standing)."""
+        out = {}
+        for tau in self.taus:
+            for sign in self.speed_signs:
+                for top in self.speed_classes or (0.0,):
+                    fastest = sign * min(top, self.fastest_speed(sign))
+                    out[self.cell(tau, fastest)] = (tau, fastest)
+        return out
+
+    def fastest_speed(self, sign: float = 1.0) -> float:
+        """The largest certified |walk.speed| [m/s] in the direction ``sign`` (inf if walking
+        speed is not limited)."""
         speed = self.certified.get("walk.speed")
-        tops = [min(t, speed.high) if speed is not None else t for t in self.speed_classes]
-        return {self.cell(tau, top): (tau, top) for tau in self.taus for top in (tops or [0.0])}
+        if speed is None or speed.low is None:
+            return math.inf
+        return speed.high if sign > 0 else -speed.low
 
     def is_excluded(self, tau: float, speed: float) -> bool:
         return self.cell(tau, speed) in self.excluded
@@ -192,7 +223,7 @@ def load_envelope(path: str | Path) -> Envelope:
             raise ScenarioError(f"{path}: {key!r} is not a scenario field; valid: "
                                 f"{', '.join(sorted(SCHEMA_KEYS))}")
     certified = {k: _limit(path, k, v) for k, v in raw["certified"].items()}
-    _check_calibration(path, raw.get("calibration", {}))
+    _check_calibration(path, raw.get("calibration", {}), certified.get("walk.speed"))
     envelope = Envelope(raw.get("name", path.stem), path, dict(raw["applies"]), certified,
                         dict(raw.get("calibration", {})), dict(raw.get("validation", {})),
                         raw.get("description", ""))
@@ -203,8 +234,16 @@ def load_envelope(path: str | Path) -> Envelope:
 PROBABILITIES = {"exceedance": (0.0, 0.5), "confidence": (0.5, 1.0)}
 
 
-def _check_calibration(path: Path, plan: dict) -> None:
-    """The calibration's probabilities inside their open ranges (a one-line error if not)."""
+def _check_calibration(path: Path, plan: dict, speed: Limit | None) -> None:
+    """The calibration's probabilities inside their open ranges, and a split by direction only
+    where both directions are certified (a one-line error if not)."""
+    split = plan.get("split_direction", False)
+    if not isinstance(split, bool):
+        raise ScenarioError(f"{path}: calibration.split_direction: {split!r}; valid: true or "
+                            "false")
+    if split and (speed is None or speed.low is None or not speed.low < 0.0 < speed.high):
+        raise ScenarioError(f"{path}: calibration.split_direction: needs certified walk.speed "
+                            "with low < 0 < high (forward and backward walking)")
     for key, (low, high) in PROBABILITIES.items():
         value = plan.get(key)
         if value is None:

@@ -27,7 +27,7 @@ An envelope's budget (``scenarios/envelopes/<name>.toml``), one cell per certifi
 class, is calibrated by a campaign over the envelope instead (``tools.envelope_budget``):
 
     python -m tools.calibrate --envelope talos_walking [--workers N] [--out DIR]
-    python -m tools.calibrate --envelope talos_walking --probe 'tau=0.01,speed<=0.1'
+    python -m tools.calibrate --envelope talos_walking --probe 'tau=0.01,speed<=0.1,forward'
 """
 
 from __future__ import annotations
@@ -148,11 +148,11 @@ def calibrate_envelope(name: str, workers: int | None, out: Path | None) -> int:
     table = write_envelope_budget(envelope, envelope.applies["robot"], result.rows, out)
     print(f"envelope {envelope.name}: {table['sample']['runs']} runs "
           f"({table['sample']['statuses']}), {table['sample']['fell']} fell")
-    print(f"{'cell':28s} {'runs':>4s} {'zoh mm':>8s} {'impulse mm s':>13s} {'w_perp mm':>10s} "
+    print(f"{'cell':34s} {'runs':>4s} {'zoh mm':>8s} {'impulse mm s':>13s} {'w_perp mm':>10s} "
           f"{'inst mm':>8s}  margins (budget / largest)")
     for key, cell in table["cells"].items():
         margins = " ".join(f"{k} {v:.2f}" for k, v in cell["margin"].items())
-        print(f"{key:28s} {cell['runs']:4d} {cell['zoh'] * 1e3:8.3f} "
+        print(f"{key:34s} {cell['runs']:4d} {cell['zoh'] * 1e3:8.3f} "
               f"{cell['impulse'] * 1e3:13.4f} {cell['w_perp'] * 1e3:10.4f} "
               f"{cell['instantaneous'] * 1e3:8.2f}  {margins}")
     return 0

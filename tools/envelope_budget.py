@@ -1,4 +1,5 @@
-"""Calibrate an envelope's WBC budget: one cell per certified tau and speed class.
+"""Calibrate an envelope's WBC budget: one cell per certified tau and speed class (and walking
+direction, where the envelope splits them).
 
 The calibration campaign (``scenarios.campaign.plans.calibration_campaign``) runs every cell's
 sample with a provisional budget; from each run it keeps the per-run maxima of
@@ -115,22 +116,30 @@ BUDGETS = ("zoh", "impulse", "w_perp", "instantaneous")
 
 
 def _monotone(envelope: Envelope, cells: dict[str, dict]) -> dict[str, dict]:
-    """Raise each cell's budgets to the slower classes' of its tau (the fits kept as they
-    were; ``raised_from`` names the cell a budget now comes from)."""
+    """Raise each cell's budgets to the slower classes' of its tau and direction (the fits
+    kept as they were; ``raised_from`` names the cell a budget now comes from). Directions are
+    not ordered: a forward cell keeps its own budget under a larger backward one."""
     for tau in envelope.taus:
-        floor: dict[str, tuple[float, str]] = {}
-        for top in envelope.speed_classes:
-            key = envelope.cell(tau, top)
-            cell = cells.get(key)
-            if cell is None:
-                continue
-            for name in BUDGETS:
-                if name in floor and floor[name][0] > cell[name]:
-                    cell[name] = floor[name][0]
-                    cell.setdefault("raised_from", {})[name] = floor[name][1]
-                else:
-                    floor[name] = (cell[name], key)
+        for sign in envelope.speed_signs:
+            _raise_to_slower(cells, [envelope.cell(tau, sign * top)
+                                     for top in envelope.speed_classes])
     return cells
+
+
+def _raise_to_slower(cells: dict[str, dict], keys: list[str]) -> None:
+    """Within ``keys`` (slowest first), raise each present cell's budgets to the largest of
+    the slower ones'."""
+    floor: dict[str, tuple[float, str]] = {}
+    for key in keys:
+        cell = cells.get(key)
+        if cell is None:
+            continue
+        for name in BUDGETS:
+            if name in floor and floor[name][0] > cell[name]:
+                cell[name] = floor[name][0]
+                cell.setdefault("raised_from", {})[name] = floor[name][1]
+            else:
+                floor[name] = (cell[name], key)
 
 
 def is_corner(envelope: Envelope, row: dict) -> bool:
@@ -237,12 +246,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f"envelope {envelope.name}: not calibrated (python -m tools.calibrate "
               f"--envelope {args.envelope})")
         return 2
-    print(f"{'cell':24s} {'runs':>4s} {'zoh mm':>7s} {'impulse mm s':>12s} {'w_perp mm':>9s} "
+    print(f"{'cell':34s} {'runs':>4s} {'zoh mm':>7s} {'impulse mm s':>12s} {'w_perp mm':>9s} "
           f"{'corner bound mm':>15s}  verdict")
     for key, cell in table["cells"].items():
         verdict = "excluded" if key in envelope.excluded else (
             "certified" if cell["corner"]["certifiable"] else "NOT certifiable")
-        print(f"{key:24s} {cell['runs']:4d} {cell['zoh'] * 1e3:7.2f} "
+        print(f"{key:34s} {cell['runs']:4d} {cell['zoh'] * 1e3:7.2f} "
               f"{cell['impulse'] * 1e3:12.4f} {cell['w_perp'] * 1e3:9.4f} "
               f"{cell['corner']['pc_bound_m'] * 1e3:15.1f}  {verdict}")
     return 0

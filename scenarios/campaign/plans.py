@@ -105,14 +105,35 @@ def _stratify_stops(sets: list[dict], rng: np.random.Generator, duration: float,
 
 
 def _class_speed(cell: Limit, speed: Limit, rng: np.random.Generator, corner: bool,
-                 duration: float) -> float:
+                 duration: float, sign: float | None = None) -> float:
     """A walking speed [m/s] of a speed class: its magnitude drawn in the class (``cell``, a
-    range of |walk.speed|), backward for half the runs when the envelope certifies backward
-    walking (``speed.low`` < 0, the magnitude capped at -speed.low)."""
+    range of |walk.speed|), in the direction ``sign`` of a cell split by direction; without
+    one, backward for half the runs when the envelope certifies backward walking
+    (``speed.low`` < 0, the magnitude capped at -speed.low)."""
     magnitude = _draw("walk.speed", cell, rng, corner, duration)
+    if sign is not None:
+        return math.copysign(magnitude, sign)
     if speed.low < 0 and rng.random() < 0.5:
         return -min(magnitude, -speed.low)
     return magnitude
+
+
+def _class_limits(envelope: Envelope, sign: float) -> list[tuple[float | None, Limit | None]]:
+    """(top, the range of |walk.speed| its runs draw from) of each speed class in the
+    direction ``sign`` (one entry (None, None) when standing). Unsplit, a class spans both
+    directions' magnitudes; a backward class starts one quantum above 0 (a speed of 0 is
+    forward)."""
+    speed = envelope.certified.get("walk.speed")
+    if not envelope.speed_classes:
+        return [(None, None)]
+    split = envelope.splits_direction
+    cap = envelope.fastest_speed(sign) if split else max(speed.high, -speed.low)
+    low = _quantum("walk.speed") if split and sign < 0 else max(speed.low, 0.0)
+    out = []
+    for top in envelope.speed_classes:
+        out.append((top, Limit(low, min(top, cap))))
+        low = top + 0.01
+    return out
 
 
 def _run(envelope: Envelope, rng: np.random.Generator, duration: float, fixed: dict,
@@ -171,24 +192,21 @@ def calibration_campaign(envelope: Envelope, name: str | None = None,
     speed = envelope.certified.get("walk.speed")
     runs = []
     for tau in envelope.taus:
-        low = max(speed.low, 0.0) if speed is not None else 0.0  # a class bounds |walk.speed|
-        for top in envelope.speed_classes or (None,):
-            key = envelope.cell(tau, top or 0.0)
-            if (key != only) if only is not None else (key in envelope.excluded):
-                low = (top or 0.0) + 0.01
-                continue
-            rng = _cell_rng(plan["seed"], key)
-            if top is not None:
-                cell_limit = Limit(low, min(top, max(speed.high, -speed.low)))
-                low = top + 0.01
-            sets = [_run(envelope, rng, duration, {"tau": tau}, i % every == 0)
-                    for i in range(int(plan["runs_per_cell"]))]
-            _stratify_stops(sets, rng, duration, timing)
-            for i, params in enumerate(sets):
-                if top is not None:
-                    params["walk.speed"] = _class_speed(cell_limit, speed, rng, i % every == 0,
-                                                        duration)
-            runs += sets
+        for sign in envelope.speed_signs:
+            for top, cell_limit in _class_limits(envelope, sign):
+                key = envelope.cell(tau, sign * (top or 0.0))
+                if (key != only) if only is not None else (key in envelope.excluded):
+                    continue
+                rng = _cell_rng(plan["seed"], key)
+                sets = [_run(envelope, rng, duration, {"tau": tau}, i % every == 0)
+                        for i in range(int(plan["runs_per_cell"]))]
+                _stratify_stops(sets, rng, duration, timing)
+                for i, params in enumerate(sets):
+                    if top is not None:
+                        params["walk.speed"] = _class_speed(
+                            cell_limit, speed, rng, i % every == 0, duration,
+                            sign if envelope.splits_direction else None)
+                runs += sets
     provisional = float(plan["provisional_wbc_budget"])
     fixed = {"duration": duration, "certificate.wbc_budget": provisional,
              "certificate.wbc_instantaneous": float(plan.get("provisional_instantaneous",
@@ -216,8 +234,9 @@ def validation_campaign(envelope: Envelope, runs: int | None = None,
         params = _run(envelope, rng, duration, {}, corner)
         speed = params.get("walk.speed", 0.0)
         if corner and envelope.is_excluded(params["tau"], speed):
-            # a corner is the top of what is certified at its tau: the fastest class left in
-            top = _fastest_certified(envelope, params["tau"])
+            # a corner is the top of what is certified at its tau (and direction): the fastest
+            # class left in
+            top = _fastest_certified(envelope, params["tau"], speed)
             if top is None:
                 continue
             params["walk.speed"] = math.copysign(top, speed)
@@ -227,10 +246,12 @@ def validation_campaign(envelope: Envelope, runs: int | None = None,
                      {"duration": duration}, False)
 
 
-def _fastest_certified(envelope: Envelope, tau: float) -> float | None:
-    """The top |walk.speed| of the fastest speed class not excluded at ``tau`` (None: none)."""
-    tops = [top for key, (t, top) in envelope.cells().items()
-            if abs(t - tau) < 1e-12 and key not in envelope.excluded]
+def _fastest_certified(envelope: Envelope, tau: float, speed: float) -> float | None:
+    """The top |walk.speed| of the fastest speed class not excluded at ``tau`` in the direction
+    of ``speed`` when the cells are split by direction (None: none)."""
+    tops = [abs(top) for key, (t, top) in envelope.cells().items()
+            if abs(t - tau) < 1e-12 and key not in envelope.excluded
+            and not (envelope.splits_direction and (top < 0) != (speed < 0))]
     return max(tops) if tops else None
 
 

@@ -21,7 +21,7 @@ from controller.walking import (
 )
 from scenarios.spec import WalkSpec
 from wbc import SwingTarget, swing_trajectory
-from wbc.measure import sole_normal_forces
+from wbc.measure import robot_mass, sole_normal_forces
 
 SIDES = FEET  # the soles, in the order every table of ours uses
 
@@ -66,6 +66,30 @@ def other(side: str) -> str:
 # seed 11, 2.51 -> 25.2 mm at tau 2 ms with 1 bound and 3 assumption violations, spikes 5 ->
 # 32-70 mm). 4 mm/s over 30 ms, no hold: the ten 1.41 -> 1.10 mm, the standard set mixed (tau 2 ms
 # 2.51 -> 5.61 mm, a 33 mm spike at one stop). Neither is used: both default to off.
+# Touch-down force compensation: the landing sole takes a horizontal force the WBC did not plan
+# (friction, from the stiff floor stopping the sole's last mm/s: the landing leg's inertia couples
+# the vertical stop into a horizontal push, 0.30 N per newton of normal force with the foot behind
+# the pelvis, 0.035 N ahead; README "Backward walking"). For LANDING_S after the touch-down is
+# detected, the WBC's cCoP input is shifted by LANDING_GAIN x that sole's measured-minus-planned
+# horizontal force of the last step over m omega^2, so that the QP asks the other sole for the
+# difference (the floor's force on the soles is what 6-axis ankle sensors measure). The window
+# is the robot's (robots.RobotConfig.landing_window; LANDING_S overrides it when not None).
+# LANDING_GAIN 0.7 is about the step-to-step decay of that force error (0.6-0.7): the shift
+# predicts the next step's error from the last one. Measured (2026-12-17; zoh maxima in mm;
+# walk at 0.2 m/s, tau 20 ms, backward seeds 11, 12 / forward seeds 11, 12 / the two
+# calibration walks that were worst with gain 1, 9bcf39dda857 and a2feb173e653):
+#   none:                          1.53 1.41 / 0.33 0.32 / 0.39 1.67
+#   gain 1:                        0.30 0.47 / 0.28 0.27 / 0.39 2.81 (forward before the hold;
+#                                  a2feb: a bouncing landing, the error fed back grew)
+#   gain 0.7 (adopted):            0.59 0.62 / 0.31 0.33 / 0.39 0.62
+#   the first 1-2 steps skipped:   0.62-0.98 / 0.32-0.33 / 0.49-0.50 0.73-1.23
+# Windows of 8 and 30 ms (gain 1): 0.35-0.45 / 0.32 and a 12.8 mm spike. The total departure fed
+# back in place of the sole's (an observer of the realised cCoP, 5-11 ms, gain 0.4-0.7, or its
+# sum since the contact) made forward walks worse (0.32 -> 0.44-0.99 mm): it undoes the stance
+# sole's own rebound, which cancels forward over the period.
+LANDING_S = None  # s (0: off), or None: the robot's landing_window
+LANDING_GAIN = 0.7
+LANDING_HOLD = "fade"  # from the scheduled double-support start: "fade", "hold" or "" (fed back)
 APPROACH_SPEED = 0.0  # m/s
 APPROACH_S = 0.0  # s
 LOAD_LEAD = None  # s, or None: the ramp starts at the touch-down
@@ -158,6 +182,13 @@ class StandingGait:
     def contact_at(self, t: float, robot, sole_fn: np.ndarray | None = None) -> Contact:
         return self.contact
 
+    def landing_shift(self, t: float) -> np.ndarray | None:
+        """No touch-downs: nothing to compensate."""
+        return None
+
+    def observe_forces(self, sole_fn: np.ndarray, sole_fxy: np.ndarray, planned: dict) -> None:
+        """No touch-downs: nothing to compensate."""
+
     def stop(self, t: float) -> None:
         """Already at rest."""
 
@@ -193,6 +224,13 @@ class WalkingGait:
         self.swing_force_max = 0.0  # N on a sole the WBC modelled as swing, since last logged
         self.modelled_swing: str | None = None  # the sole modelled as swing at the last step
         self.weight = float(robot.mass * np.linalg.norm(robot.mj_model.opt.gravity))
+        # N per m of realised cCoP (c - F_xy / (m omega^2)), and the touch-down compensation's
+        # shift of the WBC input (landing_shift)
+        self.force_per_m = float(robot_mass(robot) * robot.omega**2)
+        self.shift = np.zeros(2)
+        self._held, self._holding = np.zeros(2), False  # the shift held from the schedule's DS
+        own = getattr(getattr(robot, "config", None), "landing_window", 0.0)
+        self.landing_window = float(own if LANDING_S is None else LANDING_S)
 
     def replan(self, t: float, x_est: np.ndarray, robot) -> None:
         """Solve the MPC at an MPC sample time from the estimated state (2, n)."""
@@ -285,6 +323,49 @@ class WalkingGait:
             if t - t_down < LOAD_S:
                 caps[side] = TOUCH_N + max(t - t_down, 0.0) / LOAD_S * self.weight
         return caps
+
+    def landing_shift(self, t: float) -> np.ndarray | None:
+        """The shift (2,) m of the WBC's cCoP input at step t: while a sole touched down
+        landing_window ago or less, the last step's unplanned horizontal force on the landing
+        sole (observe_forces) over m omega^2, times LANDING_GAIN; None otherwise.
+
+        From the scheduled double-support start on (the MPC's cCoP steps there, and the floor's
+        forces follow the step over a few ms: fed back, that lag would read as an unplanned
+        force) the shift is no longer updated: the last one is held and faded to 0 at the
+        window's end (LANDING_HOLD). Fed back across the step, one calibration walk in 360
+        had a 63 mm step realised 83 mm past (zoh 3.08 mm; the others 1.07 mm at most); cut at
+        the step, the shift's own step came on top of the MPC's (walk seed 1, actuation 4 mm:
+        zoh 0.28 -> 0.90 mm)."""
+        if not self.landing_window:
+            return None
+        for t_down in self.landed.values():
+            end = t_down + self.landing_window
+            if not t_down <= t < end - 1e-9:
+                continue
+            if LANDING_HOLD and t_down < self.t_land <= t:
+                if not self._holding:
+                    self._held[:] = self.shift
+                    self._holding = True
+                fade = (end - t) / (end - self.t_land) if LANDING_HOLD == "fade" else 1.0
+                return LANDING_GAIN * fade * self._held
+            self._holding = False
+            return LANDING_GAIN * self.shift
+        self._holding = False
+        return None
+
+    def observe_forces(self, sole_fn: np.ndarray, sole_fxy: np.ndarray, planned: dict) -> None:
+        """After a step: the floor's horizontal force (sole_fxy (2, 2) N, world, SIDES order;
+        sole_fn (2,) N its normal forces) on the sole of the current swing and on a landed one,
+        minus what the WBC planned for it (planned: side -> corner forces (4, 3) N, world; a
+        swing sole's plan is 0), kept as the WBC input's shift (landing_shift)."""
+        self.shift[:] = 0.0
+        for i, side in enumerate(SIDES):
+            if sole_fn[i] <= 0.0 or (side != self.swinging and side not in self.landed):
+                continue
+            self.shift += sole_fxy[i]
+            if side in planned:
+                self.shift -= planned[side][:, :2].sum(axis=0)
+        self.shift /= self.force_per_m
 
     def stop(self, t: float) -> None:
         self.mpc.stop(t)

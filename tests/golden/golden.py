@@ -69,6 +69,10 @@ BOUNDWALK = [sys.executable, "-m", "scenarios.cli"]
 # Re-recorded at the twelfth (60 runs a cell): the cell's zoh budget 4.71 -> 4.32 mm: walk-5s
 # u_peak 13.16 -> 12.71 mm, pc bound 34.0 -> 33.0 mm (max error 18.1 -> 17.7 mm);
 # walk-all-disturbances-5s 15.61 -> 15.36 mm, 43.6 -> 43.5 mm (26.6 -> 26.9 mm); both passed.
+# Re-recorded at the fifteenth (cells split by direction; TALOS's touch-down force compensation,
+# scenarios.sim.gaits): the walks' cell is now 25 ms / 0.2 m/s forward, zoh budget 4.32 -> 1.82
+# mm: walk-5s u_peak 12.71 -> 9.81 mm, pc bound 33.0 -> 26.5 mm (max error 17.7 -> 16.3 mm);
+# walk-all-disturbances-5s 15.36 -> 11.58 mm, 43.5 -> 33.6 mm (26.9 -> 22.6 mm); both passed.
 TOLERANCE = {"stand-3s": 1e-6, "walk-5s": 1e-6, "walk-all-disturbances-5s": 1e-6}
 # name -> (scenario file of today's catalogue, copied as it was, and the simulated time [s])
 RUNS = {

@@ -32,6 +32,26 @@ def walk(**changes):
     return schema.override(catalog.load("walk"), changes)
 
 
+UNSPLIT_EXCLUDED = ('\n[[excluded]]\ncells = ["tau=0.01,speed<=0.1", "tau=0.01,speed<=0.2", '
+                    '"tau=0.01,speed<=0.3", "tau=0.02,speed<=0.3", "tau=0.025,speed<=0.3"]\n'
+                    'reason = "measured"\n')
+
+
+def unsplit_text(excluded: bool = True) -> str:
+    """The shipped walking envelope with one cell per tau and speed class for both directions
+    (no split_direction; ``excluded``: the shipped exclusions but 50 ms / 0.3 m/s, else none):
+    the cell mechanics below hold either way."""
+    text = WALKING.read_text().split("[[excluded]]")[0]
+    text = re.sub(r"^split_direction = true$", "", text, flags=re.M)
+    return text + (UNSPLIT_EXCLUDED if excluded else "")
+
+
+def unsplit_envelope(tmp_path):
+    path = tmp_path / "unsplit.toml"
+    path.write_text(unsplit_text())
+    return load_envelope(path)
+
+
 def test_the_shipped_walks_are_inside_the_walking_envelope_and_standing_has_none():
     for name in ("walk", "emergency-stop", "walk-all-disturbances"):
         verdict = judge(catalog.load(name))
@@ -97,9 +117,12 @@ def test_the_calibration_sample_fills_every_cell_and_runs_uncertified():
         # only the provisional budget puts it outside: every condition is certified
         outside = judge(sc).outside
         assert all(m.startswith("certificate.") for m in outside), outside
-    cells = {envelope.cell(t, s) for t in envelope.taus for s in envelope.speed_classes
-             if not envelope.is_excluded(t, s)}
+    cells = {key for key in envelope.cells() if key not in envelope.excluded}
     assert set(per_cell) == cells
+    # split by direction: each certified class of each tau has a forward and a backward cell
+    assert {key.rsplit(",", 1)[1] for key in cells} == {"forward", "backward"}
+    assert all((sc.walk.speed < 0) == key.endswith("backward")
+               for key, scs in per_cell.items() for sc in scs)
     assert {len(v) for v in per_cell.values()} == {envelope.calibration["runs_per_cell"]}
     assert campaign.uncertified
     # corners: some runs carry every magnitude at its top
@@ -107,12 +130,12 @@ def test_the_calibration_sample_fills_every_cell_and_runs_uncertified():
     assert any(sc.actuation.peak == top["actuation.peak"]
                and sc.model_error.peak == top["model_error.peak"]
                and sc.delay.seconds == envelope.certified["delay.seconds"].high
-               for sc in per_cell["tau=0.02,speed<=0.1"])
+               for sc in per_cell["tau=0.02,speed<=0.1,forward"])
 
 
 def test_a_probe_samples_one_cell_even_an_excluded_one_and_names_the_valid_cells():
     envelope = load_envelope(WALKING)
-    cell = "tau=0.01,speed<=0.1"
+    cell = "tau=0.01,speed<=0.1,backward"
     assert envelope.excluded.get(cell)
     runs = expand(calibration_campaign(envelope, only=cell))
     assert len(runs) == envelope.calibration["runs_per_cell"]
@@ -189,8 +212,8 @@ def test_an_envelope_with_a_calibration_probability_out_of_range_is_refused(tmp_
         load_envelope(path)
 
 
-def test_cell_budgets_group_runs_by_cell_and_ignore_failed_runs():
-    envelope = load_envelope(WALKING)
+def test_cell_budgets_group_runs_by_cell_and_ignore_failed_runs(tmp_path):
+    envelope = unsplit_envelope(tmp_path)
     rows = []
     for i in range(6):
         for tau, speed in ((0.01, 0.1), (0.01, 0.25)):
@@ -216,7 +239,7 @@ def test_envelope_of_matches_the_family_only():
 
 
 def test_an_excluded_cell_is_outside_and_never_sampled(tmp_path):
-    text = WALKING.read_text() + (
+    text = unsplit_text() + (
         '\n[[excluded]]\ncells = ["tau=0.05,speed<=0.3"]\nreason = "measured: too big"\n')
     path = tmp_path / "cut.toml"
     path.write_text(text)
@@ -228,7 +251,7 @@ def test_an_excluded_cell_is_outside_and_never_sampled(tmp_path):
     assert not any(envelope.is_excluded(r.scenario.tau, r.scenario.walk.speed) for r in runs)
     assert not any(envelope.is_excluded(r.scenario.tau, r.scenario.walk.speed)
                    for r in expand(calibration_campaign(envelope)))
-    path.write_text(WALKING.read_text() + '\n[[excluded]]\ncells = ["tau=0.3"]\nreason = "x"\n')
+    path.write_text(unsplit_text() + '\n[[excluded]]\ncells = ["tau=0.3"]\nreason = "x"\n')
     with pytest.raises(ScenarioError, match=r"'tau=0\.3' is not a cell"):
         load_envelope(path)
 
@@ -237,7 +260,7 @@ def test_a_scenario_in_an_excluded_cell_is_refused_with_the_reason(tmp_path, mon
     import scenarios.envelope
 
     path = tmp_path / "cut.toml"
-    path.write_text(WALKING.read_text().split("[[excluded]]")[0] + (
+    path.write_text(unsplit_text(excluded=False) + (
         '\n[[excluded]]\ncells = ["tau=0.025,speed<=0.2"]\nreason = "measured: too big"\n'))
     monkeypatch.setattr(scenarios.envelope, "envelopes", lambda: [load_envelope(path)])
     with pytest.raises(ScenarioError, match=r"cell tau=0\.025,speed<=0\.2 excluded from the "
@@ -253,18 +276,18 @@ def test_a_cell_whose_budget_left_its_range_is_not_certifiable():
 
     envelope = load_envelope(WALKING)
     cell = {"zoh": 0.002, "instantaneous": 1.33, "w_perp": 1e-5, "impulse": 3e-4}
-    verdict = corner_check(envelope, "tau=0.02,speed<=0.2", cell)
-    assert not verdict["certifiable"] and "out of range" in verdict["binding"]
-    assert corner_check(envelope, "tau=0.02,speed<=0.2", {**cell, "instantaneous": 0.02})[
-        "certifiable"]
+    for key in ("tau=0.02,speed<=0.2,forward", "tau=0.02,speed<=0.2,backward"):
+        verdict = corner_check(envelope, key, cell)
+        assert not verdict["certifiable"] and "out of range" in verdict["binding"]
+        assert corner_check(envelope, key, {**cell, "instantaneous": 0.02})["certifiable"]
 
 
-def test_corner_runs_are_fitted_apart_and_the_larger_budget_kept():
+def test_corner_runs_are_fitted_apart_and_the_larger_budget_kept(tmp_path):
     """Ten corner runs (every magnitude at its top) with larger maxima and ten interior ones:
     the cell's budget is the corner stratum's own Gumbel quantile."""
     from tools.envelope_budget import is_corner
 
-    envelope = load_envelope(WALKING)
+    envelope = unsplit_envelope(tmp_path)
     tops = {k: lim.high for k, lim in envelope.certified.items()
             if lim.low is not None and k not in ("duration", "walk.steps", "walk.stop_at",
                                                  "walk.speed") and not k.endswith(".period")}
@@ -289,16 +312,16 @@ def test_corner_runs_are_fitted_apart_and_the_larger_budget_kept():
 
 
 def test_backward_walking_is_sampled_in_every_class_by_its_speed_magnitude(tmp_path):
-    """The shipped envelope certifies -0.3..0.3 m/s: each class holds forward and backward walks
-    of its |speed|, its corners at +-top; the validation's corners too."""
-    envelope = load_envelope(WALKING)
+    """Unsplit, an envelope certifying -0.3..0.3 m/s has each class hold forward and backward
+    walks of its |speed|, its corners at +-top; the validation's corners too."""
+    envelope = unsplit_envelope(tmp_path)
     assert envelope.certified["walk.speed"].low == -0.3
     speeds: dict[str, list[float]] = {}
     for run in expand(calibration_campaign(envelope)):
         sc = run.scenario
         speeds.setdefault(envelope.cell(sc.tau, sc.walk.speed), []).append(sc.walk.speed)
     low = 0.0
-    for top in (0.1, 0.2):  # the classes calibrated at 50 ms (0.3 is excluded)
+    for top in (0.1, 0.2, 0.3):
         got = speeds[f"tau=0.05,speed<={top:g}"]
         assert min(got) < 0 < max(got)  # both directions in the class
         assert all(low - 1e-9 <= abs(v) <= top + 1e-9 for v in got)
@@ -309,10 +332,10 @@ def test_backward_walking_is_sampled_in_every_class_by_its_speed_magnitude(tmp_p
     assert any(r.scenario.walk.speed == 0.2 for r in runs)
 
 
-def test_a_faster_class_never_gets_a_smaller_budget_than_a_slower_one():
+def test_a_faster_class_never_gets_a_smaller_budget_than_a_slower_one(tmp_path):
     """Slow walks with large maxima, fast ones with small: the fast cell takes the slow cell's
     budgets and says where they come from; a fast cell above the slow one keeps its own."""
-    envelope = load_envelope(WALKING)
+    envelope = unsplit_envelope(tmp_path)
     rng = np.random.default_rng(3)
 
     def rows(speed, zoh, impulse):
@@ -381,3 +404,78 @@ def test_calibration_stops_cover_every_gait_phase_class_in_every_cell():
     for key, classes in per_cell.items():
         counts = [classes.count(c) for c in STOP_CLASSES]
         assert max(counts) - min(counts) <= 1, (key, counts)
+
+
+def test_cells_split_by_direction_sample_each_direction_apart():
+    """The shipped TALOS envelope splits its cells by direction: a forward cell holds only
+    walks of walk.speed >= 0 and a backward one only walks < 0, each at its own corner (+top
+    or -top); a run's cell follows its speed's sign; the validation's corners reach both
+    directions' fastest certified class."""
+    envelope = load_envelope(WALKING)
+    assert envelope.speed_signs == (1.0, -1.0)
+    assert envelope.cell(0.02, 0.0) == "tau=0.02,speed<=0.1,forward"
+    assert envelope.cell(0.02, -0.15) == "tau=0.02,speed<=0.2,backward"
+    assert envelope.cells()["tau=0.05,speed<=0.3,backward"] == (0.05, -0.3)
+    speeds: dict[str, list[float]] = {}
+    for run in expand(calibration_campaign(envelope)):
+        sc = run.scenario
+        speeds.setdefault(envelope.cell(sc.tau, sc.walk.speed), []).append(sc.walk.speed)
+    for key, got in speeds.items():
+        top = float(key.split("<=")[1].split(",")[0])
+        if key.endswith("backward"):
+            assert max(got) < 0 and min(got) == pytest.approx(-top)
+        else:
+            assert min(got) >= 0 and max(got) == pytest.approx(top)
+    runs = expand(validation_campaign(envelope, runs=80))
+    assert {-0.2, 0.2} <= {r.scenario.walk.speed for r in runs}
+
+
+def test_a_forward_cell_keeps_its_budget_under_a_larger_backward_one():
+    """Backward walks with large maxima, forward ones with small: the monotone rule raises a
+    class to the slower classes of its own direction only."""
+    envelope = load_envelope(WALKING)
+    rng = np.random.default_rng(5)
+
+    def rows(speed, zoh):
+        return [{"status": "ok", "fell": False, "tau": 0.02, "walk.speed": speed,
+                 "wbc_error_max_m": zoh * (1 + 0.2 * rng.random()),
+                 "between_impulse_max_m_s": 1e-4 * (1 + 0.2 * rng.random()),
+                 "w_perp_max_m": 1e-5 * (1 + 0.2 * rng.random()),
+                 "between_deviation_max_m": 0.02 * (1 + 0.2 * rng.random())} for _ in range(12)]
+
+    cells = cell_budgets(envelope, rows(0.05, 0.001) + rows(0.15, 0.0012)
+                         + rows(-0.05, 0.004) + rows(-0.15, 0.002))
+    fwd_slow, fwd_fast, back_slow, back_fast = (
+        cells[f"tau=0.02,speed<={v},{d}"] for d in ("forward", "backward") for v in ("0.1", "0.2"))
+    assert fwd_fast["zoh"] == fwd_fast["fits"]["zoh"]["budget"] < back_slow["zoh"]
+    assert fwd_slow["zoh"] < back_slow["zoh"]
+    assert back_fast["zoh"] == back_slow["zoh"] > back_fast["fits"]["zoh"]["budget"]
+    assert back_fast["raised_from"]["zoh"] == "tau=0.02,speed<=0.1,backward"
+
+
+def test_a_walk_takes_the_budget_of_its_own_direction():
+    """A certified forward and a backward walk of the same |speed| and tau are judged with their
+    direction's calibrated cell (scenarios.budgets.envelope_budget)."""
+    from scenarios.budgets import envelope_budget
+
+    envelope = load_envelope(WALKING)
+    found = {d: envelope_budget(envelope, walk(**{"walk.speed": v, "tau": 0.02}))
+             for d, v in (("forward", 0.2), ("backward", -0.2))}
+    for direction, budget in found.items():
+        assert budget.provenance.endswith(f"tau=0.02,speed<=0.2,{direction}")
+    assert found["forward"].zoh != found["backward"].zoh
+
+
+@pytest.mark.parametrize(("speed", "split", "message"), [
+    ("{low = 0.0, high = 0.3}", "true", r"split_direction: needs certified walk\.speed with "
+     r"low < 0 < high"),
+    ("{low = -0.3, high = 0.3}", '"yes"', r"split_direction: 'yes'; valid: true or false"),
+])
+def test_a_split_by_direction_needs_both_directions_certified(tmp_path, speed, split, message):
+    text = re.sub(r'^"walk\.speed" = .*$', f'"walk.speed" = {speed}', unsplit_text(False),
+                  count=1, flags=re.M)
+    text = text.replace("speed_classes = [", f"split_direction = {split}\nspeed_classes = [")
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(ScenarioError, match=message):
+        load_envelope(path)

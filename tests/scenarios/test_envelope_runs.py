@@ -46,7 +46,7 @@ def test_a_walk_inside_runs_certified_with_its_cells_budget_logged(tmp_path, cap
     assert summary["envelope"] == {"name": "talos-walking", "certified": True,
                                    "file": "talos_walking.toml", "outside": []}
     budget = budget_for(schema.load(path))
-    assert budget.provenance == "talos:envelope talos-walking tau=0.025,speed<=0.2"
+    assert budget.provenance == "talos:envelope talos-walking tau=0.025,speed<=0.2,forward"
     logged = schema.load(out / "scenario.toml").certificate
     assert logged.wbc_budget == budget.zoh and logged.wbc_impulse == budget.impulse
     assert logged.wbc_instantaneous == budget.instantaneous and logged.w_perp == budget.w_perp
