@@ -134,10 +134,7 @@ TALOS = RobotConfig(
     swing_gains=(625.0, 50.0),
     # The touch-down force compensation (scenarios.sim.gaits, "Touch-down force compensation"):
     # walk at 0.2 m/s, tau 20 ms, backward touch-downs' zoh maxima 1.41-1.53 -> 0.59-0.62 mm,
-    # forward 0.32-0.33 -> 0.31-0.33 mm. G1 keeps it off: there (gain 1, before the hold) its
-    # zoh maxima went 0.72-0.75 -> 0.23-0.24 mm, but the MPC's cCoP step at the next
-    # double-support start was then realised 19-40 mm off for a millisecond (5 mm without), the
-    # window open or closed there; not understood.
+    # forward 0.32-0.33 -> 0.31-0.33 mm.
     landing_window=0.015,
     soles={
         "left": SoleConfig("leg_left_6_link", "left_sole_link", **_TALOS_SOLE),
@@ -168,6 +165,12 @@ G1 = RobotConfig(
         "left_elbow_joint": 1.0,
         "right_elbow_joint": 1.0,
     },
+    # The touch-down force compensation, as TALOS (since G1's ninth calibration, 2026-12-17): zoh
+    # budget 7.63 -> 2.88 mm, corner cCoP bound 26.8 -> 15.3 mm of 30. Its instantaneous budget
+    # rose 21.5 -> 26.0 mm: the MPC's cCoP step at the double-support start after a compensated
+    # landing is realised 19-40 mm off for a millisecond (walk-g1, gain 1: 5 mm without); why
+    # is not understood.
+    landing_window=0.015,
     soles={
         "left": SoleConfig("left_ankle_roll_link", "left_sole_link", **_G1_SOLE),
         "right": SoleConfig("right_ankle_roll_link", "right_sole_link", **_G1_SOLE),

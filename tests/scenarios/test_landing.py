@@ -92,11 +92,14 @@ def test_from_the_double_support_start_the_shift_is_held_and_fades_to_zero(monke
 
 
 def test_the_window_is_the_robots():
-    """TALOS compensates its touch-downs; G1 does not (robots.config says why)."""
+    """Both robots compensate their touch-downs over 15 ms (robots.config); a robot config
+    leaves it off unless it says so."""
     import robots
+    from robots.config import RobotConfig
 
     assert robots.load("talos").config.landing_window == pytest.approx(0.015)
-    assert robots.load("g1").config.landing_window == 0.0
+    assert robots.load("g1").config.landing_window == pytest.approx(0.015)
+    assert RobotConfig("x", "x.urdf", {}, "half_sitting").landing_window == 0.0
 
 
 def test_backward_touch_downs_lose_the_error_forward_ones_never_had(tmp_path, monkeypatch):
