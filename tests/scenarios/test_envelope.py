@@ -135,7 +135,7 @@ def test_the_calibration_sample_fills_every_cell_and_runs_uncertified():
 
 def test_a_probe_samples_one_cell_even_an_excluded_one_and_names_the_valid_cells():
     envelope = load_envelope(WALKING)
-    cell = "tau=0.01,speed<=0.1,backward"
+    cell = "tau=0.01,speed<=0.3,backward"
     assert envelope.excluded.get(cell)
     runs = expand(calibration_campaign(envelope, only=cell))
     assert len(runs) == envelope.calibration["runs_per_cell"]
