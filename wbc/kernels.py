@@ -306,14 +306,17 @@ def floor_contacts(geoms, efc_address, efc_force, frames, pos, n, floor, sole_ge
             sign = -1.0
         else:
             continue
+        other = geoms[i, 1] if sign > 0.0 else geoms[i, 0]
+        hit = -1  # the sole this floor contact touches, if any
+        for s in range(sole_geoms.shape[0]):
+            if other == sole_geoms[s]:
+                hit = s
         for k in range(3):
             f = (frames[i, k] * efc_force[a] + frames[i, 3 + k] * efc_force[a + 1]
                  + frames[i, 6 + k] * efc_force[a + 2])
             ext_force[k] += sign * f
-            if k < 2:
-                for s in range(sole_geoms.shape[0]):
-                    if geoms[i, 0] == sole_geoms[s] or geoms[i, 1] == sole_geoms[s]:
-                        sole_fxy[s, k] += sign * f
+            if k < 2 and hit >= 0:
+                sole_fxy[hit, k] += sign * f
             if k == 2:
                 fz_sum += sign * f
                 px += pos[i, 0] * sign * f

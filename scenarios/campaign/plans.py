@@ -126,13 +126,13 @@ def _class_limits(envelope: Envelope, sign: float) -> list[tuple[float | None, L
     speed = envelope.certified.get("walk.speed")
     if not envelope.speed_classes:
         return [(None, None)]
-    split = envelope.splits_direction
+    split, q = envelope.splits_direction, _quantum("walk.speed")
     cap = envelope.fastest_speed(sign) if split else max(speed.high, -speed.low)
-    low = _quantum("walk.speed") if split and sign < 0 else max(speed.low, 0.0)
+    low = q if split and sign < 0 else max(speed.low, 0.0)
     out = []
     for top in envelope.speed_classes:
         out.append((top, Limit(low, min(top, cap))))
-        low = top + 0.01
+        low = top + q
     return out
 
 

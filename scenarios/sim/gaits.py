@@ -182,12 +182,10 @@ class StandingGait:
     def contact_at(self, t: float, robot, sole_fn: np.ndarray | None = None) -> Contact:
         return self.contact
 
-    def landing_shift(self, t: float) -> np.ndarray | None:
+    def landing_shift(self, t: float, sole_fn: np.ndarray, sole_fxy: np.ndarray,
+                      planned: dict) -> np.ndarray | None:
         """No touch-downs: nothing to compensate."""
         return None
-
-    def observe_forces(self, sole_fn: np.ndarray, sole_fxy: np.ndarray, planned: dict) -> None:
-        """No touch-downs: nothing to compensate."""
 
     def stop(self, t: float) -> None:
         """Already at rest."""
@@ -224,11 +222,10 @@ class WalkingGait:
         self.swing_force_max = 0.0  # N on a sole the WBC modelled as swing, since last logged
         self.modelled_swing: str | None = None  # the sole modelled as swing at the last step
         self.weight = float(robot.mass * np.linalg.norm(robot.mj_model.opt.gravity))
-        # N per m of realised cCoP (c - F_xy / (m omega^2)), and the touch-down compensation's
-        # shift of the WBC input (landing_shift)
+        # N per m of realised cCoP (c - F_xy / (m omega^2)); the touch-down compensation's
+        # buffer (unplanned_shift) and the shift held from the schedule's double support
         self.force_per_m = float(robot_mass(robot) * robot.omega**2)
-        self.shift = np.zeros(2)
-        self._held, self._holding = np.zeros(2), False  # the shift held from the schedule's DS
+        self._shift, self._held, self._holding = np.zeros(2), np.zeros(2), False
         own = getattr(getattr(robot, "config", None), "landing_window", 0.0)
         self.landing_window = float(own if LANDING_S is None else LANDING_S)
 
@@ -324,10 +321,12 @@ class WalkingGait:
                 caps[side] = TOUCH_N + max(t - t_down, 0.0) / LOAD_S * self.weight
         return caps
 
-    def landing_shift(self, t: float) -> np.ndarray | None:
+    def landing_shift(self, t: float, sole_fn: np.ndarray, sole_fxy: np.ndarray,
+                      planned: dict) -> np.ndarray | None:
         """The shift (2,) m of the WBC's cCoP input at step t: while a sole touched down
         landing_window ago or less, the last step's unplanned horizontal force on the landing
-        sole (observe_forces) over m omega^2, times LANDING_GAIN; None otherwise.
+        sole (unplanned_shift of the floor's forces sole_fn, sole_fxy and the WBC's plan
+        `planned` of that step) over m omega^2, times LANDING_GAIN; None otherwise.
 
         From the scheduled double-support start on (the MPC's cCoP steps there, and the floor's
         forces follow the step over a few ms: fed back, that lag would read as an unplanned
@@ -344,28 +343,31 @@ class WalkingGait:
                 continue
             if LANDING_HOLD and t_down < self.t_land <= t:
                 if not self._holding:
-                    self._held[:] = self.shift
+                    self._held[:] = self.unplanned_shift(sole_fn, sole_fxy, planned)
                     self._holding = True
                 fade = (end - t) / (end - self.t_land) if LANDING_HOLD == "fade" else 1.0
                 return LANDING_GAIN * fade * self._held
             self._holding = False
-            return LANDING_GAIN * self.shift
+            return LANDING_GAIN * self.unplanned_shift(sole_fn, sole_fxy, planned)
         self._holding = False
         return None
 
-    def observe_forces(self, sole_fn: np.ndarray, sole_fxy: np.ndarray, planned: dict) -> None:
-        """After a step: the floor's horizontal force (sole_fxy (2, 2) N, world, SIDES order;
-        sole_fn (2,) N its normal forces) on the sole of the current swing and on a landed one,
-        minus what the WBC planned for it (planned: side -> corner forces (4, 3) N, world; a
-        swing sole's plan is 0), kept as the WBC input's shift (landing_shift)."""
-        self.shift[:] = 0.0
+    def unplanned_shift(self, sole_fn: np.ndarray, sole_fxy: np.ndarray,
+                        planned: dict) -> np.ndarray:
+        """The floor's horizontal force (sole_fxy (2, 2) N, world, SIDES order; sole_fn (2,) N
+        its normal forces) on the sole of the current swing and on a landed one, minus what the
+        WBC planned for it (planned: side -> corner forces (4, 3) N, world; a swing sole's plan
+        is 0), over m omega^2 [m] (2,); the gait's own buffer, rewritten at each call."""
+        shift = self._shift
+        shift[:] = 0.0
         for i, side in enumerate(SIDES):
             if sole_fn[i] <= 0.0 or (side != self.swinging and side not in self.landed):
                 continue
-            self.shift += sole_fxy[i]
+            shift += sole_fxy[i]
             if side in planned:
-                self.shift -= planned[side][:, :2].sum(axis=0)
-        self.shift /= self.force_per_m
+                shift -= planned[side][:, :2].sum(axis=0)
+        shift /= self.force_per_m
+        return shift
 
     def stop(self, t: float) -> None:
         self.mpc.stop(t)

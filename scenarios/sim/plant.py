@@ -261,6 +261,7 @@ def _steps(sim: MujocoRun, stats: StepStats, wbc_log: WbcLog, n_steps: int, stop
     # the gait's own MPC period (a standing gait never re-plans)
     mpc_ticks = round(sim.gait.config.t_mpc / sim.h) if sim.gait.walking else 0
     p_cmd, n_now = np.zeros(2), np.zeros(2)
+    planned: dict = {}  # the WBC's corner forces of the last step, by stance side
     floor, perf_counter = sim.floor, time.perf_counter
     for k in range(n_steps + 1):
         t = k * sim.h
@@ -295,13 +296,15 @@ def _steps(sim: MujocoRun, stats: StepStats, wbc_log: WbcLog, n_steps: int, stop
             data.xfrc_applied[sim.base_body, :2] = sim.force_per_m * n_now
         contact = sim.gait.contact_at(t, robot, floor.sole_fn)
         p_wbc = _force_loop(sim, p_cmd)
-        shift = sim.gait.landing_shift(t)
+        # the floor's forces of the last step, before this step's update
+        shift = sim.gait.landing_shift(t, floor.sole_fn, floor.sole_fxy, planned)
         if shift is not None:  # a touch-down's unplanned horizontal force, for the stance to take
             p_wbc = p_wbc + shift
         t0 = perf_counter()
         out = sim.wbc.step(WBCCommand(p_c_cmd=p_wbc, stance=contact.stance, swing=contact.swing,
                                       fz_max=contact.fz_max))
         data.ctrl[:] = out.tau
+        planned = out.forces  # the WBC's corner forces of this step (landing_shift's plan)
         t1 = perf_counter()
         mujoco.mj_step(model, data)
         t2 = perf_counter()
@@ -309,7 +312,6 @@ def _steps(sim: MujocoRun, stats: StepStats, wbc_log: WbcLog, n_steps: int, stop
         # kinematics pass before the step gave the same numbers bit for bit); p_c still of t
         sim.state_into(wbc_log.next_x())
         floor.update()  # the same forward pass: the forces of step k
-        sim.gait.observe_forces(floor.sole_fn, floor.sole_fxy, out.forces)
         sim.pc_last = floor.pc.copy()  # kept past the next update (the feedback tick's log)
         if (k + 1 + sim.delay_ticks) % sim.tau_ticks == 0:
             sim.sensed[k + 1 + sim.delay_ticks] = sim.states()

@@ -19,7 +19,7 @@ def bare_gait(window: float = 0.015) -> WalkingGait:
     shift it returns is LANDING_GAIN times the one it measured."""
     gait = WalkingGait.__new__(WalkingGait)
     gait.landed, gait.swinging, gait.t_land = {}, "right", 1.3
-    gait.shift, gait.force_per_m, gait.landing_window = np.zeros(2), FORCE_PER_M, window
+    gait._shift, gait.force_per_m, gait.landing_window = np.zeros(2), FORCE_PER_M, window
     gait._held, gait._holding = np.zeros(2), False
     return gait
 
@@ -32,21 +32,30 @@ def corner_forces(fxy) -> np.ndarray:
     return f
 
 
+def measured(shift) -> tuple[np.ndarray, np.ndarray, dict]:
+    """(sole_fn, sole_fxy, planned) of a step whose right (landing) sole took, unplanned, the
+    horizontal force of a cCoP shift `shift` (2,) m."""
+    fxy = np.zeros((2, 2))
+    fxy[1] = np.asarray(shift) * FORCE_PER_M
+    return np.array([400.0, 30.0]), fxy, {}
+
+
 def test_the_shift_is_the_landing_soles_unplanned_horizontal_force_over_m_omega2():
     gait = bare_gait()
     fxy = np.array([[3.0, -1.0], [8.0, 2.0]])  # left (stance), right (landing) [N]
     loaded = np.array([400.0, 30.0])
     # swinging, modelled as swing: its whole force is unplanned; the stance sole is not counted
-    gait.observe_forces(loaded, fxy, {"left": corner_forces([3.0, -1.0])})
-    np.testing.assert_allclose(gait.shift, np.array([8.0, 2.0]) / FORCE_PER_M, rtol=1e-12)
+    shift = gait.unplanned_shift(loaded, fxy, {"left": corner_forces([3.0, -1.0])})
+    np.testing.assert_allclose(shift, np.array([8.0, 2.0]) / FORCE_PER_M, rtol=1e-12)
     # landed and planned: only measured minus planned
     gait.landed = {"right": 1.29}
-    gait.observe_forces(loaded, fxy, {"left": corner_forces([3.0, -1.0]),
-                                      "right": corner_forces([5.0, 0.5])})
-    np.testing.assert_allclose(gait.shift, np.array([3.0, 1.5]) / FORCE_PER_M, rtol=1e-12)
+    shift = gait.unplanned_shift(loaded, fxy, {"left": corner_forces([3.0, -1.0]),
+                                               "right": corner_forces([5.0, 0.5])})
+    np.testing.assert_allclose(shift, np.array([3.0, 1.5]) / FORCE_PER_M, rtol=1e-12)
     # an unloaded sole carries no friction: nothing to cancel
-    gait.observe_forces(np.array([400.0, 0.0]), fxy, {"left": corner_forces([3.0, -1.0])})
-    assert np.all(gait.shift == 0.0)
+    shift = gait.unplanned_shift(np.array([400.0, 0.0]), fxy,
+                                 {"left": corner_forces([3.0, -1.0])})
+    assert np.all(shift == 0.0)
 
 
 @pytest.mark.parametrize(("t_down", "active", "idle"), [
@@ -56,15 +65,15 @@ def test_the_shift_is_the_landing_soles_unplanned_horizontal_force_over_m_omega2
 def test_the_shift_acts_from_the_touch_down_for_the_window(t_down, active, idle):
     gait = bare_gait()
     gait.landed = {"right": t_down}
-    gait.shift[:] = [1e-3, -2e-3]
+    shift = np.array([1e-3, -2e-3])
     for t in active:
-        np.testing.assert_allclose(gait.landing_shift(t), gaits.LANDING_GAIN * gait.shift,
-                                   rtol=1e-12)
+        np.testing.assert_allclose(gait.landing_shift(t, *measured(shift)),
+                                   gaits.LANDING_GAIN * shift, rtol=1e-12)
     for t in idle:
-        assert gait.landing_shift(t) is None
+        assert gait.landing_shift(t, *measured(shift)) is None
     off = bare_gait(window=0.0)
     off.landed = {"right": t_down}
-    assert all(off.landing_shift(t) is None for t in active)
+    assert all(off.landing_shift(t, *measured(shift)) is None for t in active)
 
 
 def test_from_the_double_support_start_the_shift_is_held_and_fades_to_zero(monkeypatch):
@@ -74,21 +83,18 @@ def test_from_the_double_support_start_the_shift_is_held_and_fades_to_zero(monke
     monkeypatch.setattr(gaits, "LANDING_HOLD", "fade")
     gait = bare_gait()
     gait.landed = {"right": 1.29}
-    gait.shift[:] = [2e-3, -1e-3]
-    held = gaits.LANDING_GAIN * gait.shift
-    np.testing.assert_allclose(gait.landing_shift(1.299), held, rtol=1e-12)
-    np.testing.assert_allclose(gait.landing_shift(1.3), held, rtol=1e-12)
-    for t, fade in ((1.302, 0.6), (1.304, 0.2)):
-        gait.shift[:] = [9.0, 9.0]  # the lag of the MPC's step: not fed back
-        np.testing.assert_allclose(gait.landing_shift(t), fade * held, rtol=1e-9)
-    assert gait.landing_shift(1.305) is None
+    before, lag = measured([2e-3, -1e-3]), measured([9.0, 9.0])
+    held = gaits.LANDING_GAIN * np.array([2e-3, -1e-3])
+    np.testing.assert_allclose(gait.landing_shift(1.299, *before), held, rtol=1e-12)
+    np.testing.assert_allclose(gait.landing_shift(1.3, *before), held, rtol=1e-12)
+    for t, fade in ((1.302, 0.6), (1.304, 0.2)):  # the lag of the MPC's step: not fed back
+        np.testing.assert_allclose(gait.landing_shift(t, *lag), fade * held, rtol=1e-9)
+    assert gait.landing_shift(1.305, *lag) is None
     monkeypatch.setattr(gaits, "LANDING_HOLD", "hold")
     again = bare_gait()
     again.landed = {"right": 1.29}
-    again.shift[:] = [2e-3, -1e-3]
-    again.landing_shift(1.3)
-    again.shift[:] = [9.0, 9.0]
-    np.testing.assert_allclose(again.landing_shift(1.304), held, rtol=1e-12)
+    again.landing_shift(1.3, *before)
+    np.testing.assert_allclose(again.landing_shift(1.304, *lag), held, rtol=1e-12)
 
 
 def test_the_window_is_the_robots():
