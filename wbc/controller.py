@@ -111,6 +111,7 @@ class WholeBodyController:
             k: np.array([i for i, s in enumerate(SIDES) if s not in k], dtype=np.int64)
             for k in self.modes}
         self._caps = {k: np.zeros(len(k)) for k in self.modes}
+        self._floors = {k: np.zeros(len(k)) for k in self.modes}
         # stance sides -> (first, last + 1) sole index, the stacked buffers' rows of fill_mode
         self._span = {k: (SIDES.index(k[0]), SIDES.index(k[-1]) + 1) for k in self.modes}
         self._a_swing = np.zeros((len(SIDES), 6))
@@ -228,7 +229,9 @@ class WholeBodyController:
         a_com = self._force_tasks(mode, cmd)
         self._constraints(mode)
         for side in mode.stance:
-            mode.set_fz_max(side, self._fz_cap(side, cmd))
+            cap = self._fz_cap(side, cmd)
+            mode.set_fz_max(side, cap)
+            mode.set_fz_min(side, self._fz_floor(side, cmd, cap))
         return a_com
 
     def _references(self, cmd: WBCCommand) -> tuple[np.ndarray, np.ndarray, float]:
@@ -242,6 +245,11 @@ class WholeBodyController:
         fz = min(self.cfg.f_max, cmd.fz_max.get(side, np.inf) / 4.0)
         return max(fz, self.cfg.f_min)
 
+    def _fz_floor(self, side: str, cmd: WBCCommand, cap: float) -> float:
+        """Per-corner normal-force floor N of stance sole `side` (WBCCommand.fz_min / 4), in
+        [WBCConfig.f_min, cap]: a landing sole's floor follows its load ramp."""
+        return max(min(cmd.fz_min.get(side, 0.0) / 4.0, cap), self.cfg.f_min)
+
     def _build_compiled(self, mode: ModeQP, cmd: WBCCommand) -> np.ndarray:
         st, key = self.st, mode.stance
         R_ref, q_ref, z_ref = self._references(cmd)
@@ -252,9 +260,10 @@ class WholeBodyController:
                                    self._a_base, a_com)
         for i in self._swing_rows[key]:
             self._swing_ref(i, cmd.swing.get(SIDES[i], self._hold.get(SIDES[i])))
-        caps = self._caps[key]
+        caps, floors = self._caps[key], self._floors[key]
         for i, side in enumerate(key):
             caps[i] = self._fz_cap(side, cmd)
+            floors[i] = self._fz_floor(side, cmd, caps[i])
         self._fill[key]()
         return a_com.copy()  # the output's own (com_acc_cmd)
 
@@ -265,7 +274,8 @@ class WholeBodyController:
         s0, s1 = self._span[key]
         return bound(
             kernels.fill_mode, mode.H, mode.g, mode.A, mode.b, mode.C, mode.l, mode.u,
-            self._diag[key], mode.n_fric, s0, s1, self._caps[key], self._par, st.M, st.nle,
+            self._diag[key], mode.n_fric, s0, s1, self._caps[key], self._floors[key], self._par,
+            st.M, st.nle,
             st.J_all, st.drift_all, st.vel_all, st.pos_all, st.corners_all, st.com, st.L, st.q,
             st.v, self._q_ref, self._a_base, self._swing_rows[key], self._a_swing, self._a_com,
             self.gravity, self._w_force, self.damping_pin, self.tau_max_pin, self._Jc[:mode.nf],

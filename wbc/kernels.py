@@ -133,14 +133,15 @@ def _constraints(A, b, C, l, u, nv, n_fric, M, nle, J_all, drift_all, vel_all, s
 
 
 @_jit
-def fill_mode(H, g, A, b, C, l, u, diag, n_fric, s0, s1, fz_caps, par, M, nle, J_all,
+def fill_mode(H, g, A, b, C, l, u, diag, n_fric, s0, s1, fz_caps, fz_floors, par, M, nle, J_all,
               drift_all, vel_all, pos_all, corners_all, com, L, q, v, q_ref, a_base, swing_rows,
               a_swing, a_com, gravity, w_force, damping, tau_max, Jc, bias, cen, cen_b):
     """Fill a mode's (H, g, A, b, C torque rows, l, u) at the current state (see module doc).
 
-    fz_caps (ns,) N: per-corner normal-force cap of each stance sole; Jc (12 ns, nv) and bias
-    (nu,) are outputs too (corner Jacobians and the torque bias for `torques`); cen (6, 24) and
-    cen_b (6,) are scratch (preallocated by the caller, so the tick allocates nothing here).
+    fz_caps, fz_floors (ns,) N: per-corner normal-force cap and floor of each stance sole; Jc
+    (12 ns, nv) and bias (nu,) are outputs too (corner Jacobians and the torque bias for
+    `torques`); cen (6, 24) and cen_b (6,) are scratch (preallocated by the caller, so the
+    tick allocates nothing here).
     """
     n = H.shape[0]
     nv = M.shape[0]
@@ -157,6 +158,7 @@ def fill_mode(H, g, A, b, C, l, u, diag, n_fric, s0, s1, fz_caps, par, M, nle, J
     for s in range(s1 - s0):
         for c in range(4):
             u[20 * s + 5 * c] = fz_caps[s]
+            l[20 * s + 5 * c] = fz_floors[s]
 
 
 @_jit

@@ -6,8 +6,11 @@ order) and the world-frame force (3,) N at each of the 4 corners of each stance 
 
     equality   M_b vdot - (J_c^T f)_b = -nle_b                       (6)
                J_s vdot = -Jdot_s v - kd_contact J_s v               (6 per stance sole)
-    inequality f_min <= f_z <= f_max, |f_x|, |f_y| <= mu f_z        (5 rows per corner)
+    inequality f_floor <= f_z <= f_cap, |f_x|, |f_y| <= mu f_z      (5 rows per corner)
                -tau_max <= (M vdot + nle - J_c^T f)_act + D (qdot + h vdot)_act <= tau_max
+
+f_cap and f_floor are per sole and per tick: WBCConfig.f_max and f_min unless the command
+caps (WBCCommand.fz_max) or floors (fz_min) the sole's load, f_min <= f_floor <= f_cap.
 
 Most ticks no inequality binds, and then the optimum is the equality-constrained one: each tick
 solves the KKT system directly and checks every inequality row (`solve_fast`, wbc.kkt). After a
@@ -89,6 +92,11 @@ class ModeQP:
         """Upper bound N of the 4 corner normal forces of stance sole `side`."""
         i = self.stance.index(side)
         self.u[20 * i:20 * (i + 1):5] = per_corner
+
+    def set_fz_min(self, side: str, per_corner: float) -> None:
+        """Lower bound N of the 4 corner normal forces of stance sole `side`."""
+        i = self.stance.index(side)
+        self.l[20 * i:20 * (i + 1):5] = per_corner
 
     def solve_binding(self) -> bool:
         """If the last solution held active rows: x <- the optimum by the active set started

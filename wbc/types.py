@@ -87,6 +87,9 @@ class WBCCommand:
     base_rotation: trunk orientation reference (3, 3) (None: the standing one).
     fz_max: side -> upper bound N of the sole's total normal force (each corner <= fz_max / 4);
         ramp it down before lifting a sole and up after touchdown for smooth load transfer.
+    fz_min: side -> lower bound N of the sole's total normal force (each corner >= fz_min / 4,
+        never above its cap; never below WBCConfig.f_min): a sole pressed on all four corners
+        stays seated flat, so that a load the cCoP command moves onto it can act at once.
     """
 
     p_c_cmd: np.ndarray
@@ -96,6 +99,7 @@ class WBCCommand:
     posture_ref: np.ndarray | None = None
     base_rotation: np.ndarray | None = None
     fz_max: dict[str, float] = field(default_factory=dict)
+    fz_min: dict[str, float] = field(default_factory=dict)
 
 
 @dataclass

@@ -87,6 +87,24 @@ def other(side: str) -> str:
 # back in place of the sole's (an observer of the realised cCoP, 5-11 ms, gain 0.4-0.7, or its
 # sum since the contact) made forward walks worse (0.32 -> 0.44-0.99 mm): it undoes the stance
 # sole's own rebound, which cancels forward over the period.
+# Seating: through the double support after a touch-down, each corner of the landed sole is
+# pressed with at least SEAT_WEIGHT / 4 of the robot's weight (the WBC's corner floor,
+# WBCCommand.fz_min; never above the landing ramp's cap). Without it the QP put the landed
+# sole's load on its inner corners; the outer ones carried ~0 N and sat at ~0 um, out of
+# MuJoCo's contact set. When the MPC's cCoP stepped onto the new sole at the scheduled
+# double-support start, the load it moved onto those corners could not act in that 1 ms step:
+# the sole rocked, its friction pushed ~70 N sideways and the realised cCoP went the wrong way,
+# 60-83 mm off the command for one step (then -29 mm, decaying by ~0.67 a step). Measured
+# (2026-12-17) on the 12 calibration walks with the largest such spikes and 12 others
+# (fifteenth calibration, re-run):
+#   floor 10 N a corner in double support: one walk still at 75 mm;
+#   20 or 40 N (TALOS's weight x 0.088 or 0.18): all 12 at 10.7-23.2 mm (the touch-down's own
+#   spike), zoh maxima unchanged (0.65 mm at most, medians 0.293 -> 0.296 mm);
+#   a floor at every stance corner at all times (f_min 5-20 N): touch-down spikes 9 -> 13-31 mm;
+#   no force on the corners out of contact (the QP told MuJoCo's contact set): the sole stayed
+#   on three corners, zoh 0.33 -> 1.6-1.8 mm.
+SEAT_WEIGHT = 0.088  # of the robot's weight, over the 4 corners (TALOS: 80 N; 0: off)
+SEAT_S = None  # s after the later of the detection and the scheduled touch-down; None: t_double
 LANDING_S = None  # s (0: off), or None: the robot's landing_window
 LANDING_GAIN = 0.7
 LANDING_HOLD = "fade"  # from the scheduled double-support start: "fade", "hold" or "" (fed back)
@@ -110,6 +128,7 @@ class Contact:
     stance: tuple[str, ...] = SIDES
     swing: dict[str, SwingTarget] = field(default_factory=dict)
     fz_max: dict[str, float] = field(default_factory=dict)
+    fz_min: dict[str, float] = field(default_factory=dict)
 
 
 def sole_centre(robot, side: str) -> np.ndarray:
@@ -257,12 +276,12 @@ class WalkingGait:
             side = self.swinging  # the schedule is in double support, the sole is not down yet
             if forces[side] > TOUCH_N or t - self.t_land >= LATE_MAX:
                 self._land(side, t, forces[side])
-                return Contact(SIDES, fz_max=self._caps(t))
+                return self._landed_contact(SIDES, t)
             return self._swing(side, t, (other(side),))
         if side is None:
             self.lift_off.clear()
             self.swinging = None
-            return Contact(tuple(state.stance), fz_max=self._caps(t))
+            return self._landed_contact(tuple(state.stance), t)
         if side not in self.lift_off:
             self.t_lift = state.phase.t_begin
             mujoco.mj_kinematics(robot.mj_model, robot.mj_data)
@@ -276,10 +295,10 @@ class WalkingGait:
             if self.lifts >= self.max_steps:
                 self.mpc.stop(t)
         if side in self.landed:
-            return Contact(SIDES, fz_max=self._caps(t))
+            return self._landed_contact(SIDES, t)
         if state.swing_phase >= 0.5 and forces[side] > TOUCH_N:
             self._land(side, t, forces[side])
-            return Contact(SIDES, fz_max=self._caps(t))
+            return self._landed_contact(SIDES, t)
         self.target = np.array([*state.swing_target, 0.0]) - self.offset[side]
         return self._swing(side, t, tuple(state.stance))
 
@@ -308,6 +327,19 @@ class WalkingGait:
         self.landed[side] = t
         self.events.append({"event": "touch_down", "side": side, "t": t, "fz": fz,
                             "t_schedule": self.t_land, "time_error": t - self.t_land})
+
+    def _landed_contact(self, stance: tuple, t: float) -> Contact:
+        """The stance soles with the landed sole's load cap and seating floor at step t."""
+        return Contact(stance, fz_max=self._caps(t), fz_min=self._floors(t))
+
+    def _floors(self, t: float) -> dict[str, float]:
+        """Normal-force floors N (SEAT_WEIGHT x the weight): a landed sole, from its
+        touch-down until SEAT_S after the later of the detection and the scheduled touch-down."""
+        if not SEAT_WEIGHT:
+            return {}
+        seat_s = self.config.t_double if SEAT_S is None else SEAT_S
+        return {side: SEAT_WEIGHT * self.weight for side, t_down in self.landed.items()
+                if t < max(t_down, self.t_land) + seat_s}
 
     def _caps(self, t: float) -> dict[str, float]:
         """Normal-force caps N: a sole that touched down LOAD_S ago or less is loaded from

@@ -302,7 +302,7 @@ def _steps(sim: MujocoRun, stats: StepStats, wbc_log: WbcLog, n_steps: int, stop
             p_wbc = p_wbc + shift
         t0 = perf_counter()
         out = sim.wbc.step(WBCCommand(p_c_cmd=p_wbc, stance=contact.stance, swing=contact.swing,
-                                      fz_max=contact.fz_max))
+                                      fz_max=contact.fz_max, fz_min=contact.fz_min))
         data.ctrl[:] = out.tau
         planned = out.forces  # the WBC's corner forces of this step (landing_shift's plan)
         t1 = perf_counter()
