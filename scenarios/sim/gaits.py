@@ -339,7 +339,7 @@ class WalkingGait:
             return {}
         seat_s = self.config.t_double if SEAT_S is None else SEAT_S
         return {side: SEAT_WEIGHT * self.weight for side, t_down in self.landed.items()
-                if t < max(t_down, self.t_land) + seat_s}
+                if t < max(t_down, self.t_land) + seat_s - 1e-9}
 
     def _caps(self, t: float) -> dict[str, float]:
         """Normal-force caps N: a sole that touched down LOAD_S ago or less is loaded from

@@ -295,6 +295,7 @@ def test_compiled_build_matches_the_numpy_build(talos):
                  for s in ("left", "right") if s not in stance}
         cmd = wbc.WBCCommand(p_c_cmd=rng.normal(size=2) * 0.05, stance=stance, swing=swing,
                              fz_max={stance[0]: float(rng.uniform(10.0, 900.0))},
+                             fz_min={stance[-1]: float(rng.uniform(0.0, 400.0))},
                              base_rotation=pin.exp3(rng.normal(size=3) * 0.3) if turned else None,
                              com_height_ref=float(rng.uniform(0.7, 1.0)) if turned else None)
         out = []
@@ -311,6 +312,25 @@ def test_compiled_build_matches_the_numpy_build(talos):
             np.testing.assert_array_equal(np.isfinite(a), finite)
             scale = max(float(np.abs(b[finite]).max(initial=0.0)), 1.0)
             np.testing.assert_allclose(a[finite], b[finite], rtol=0, atol=1e-12 * scale)
+
+
+def test_a_sole_floor_presses_every_corner_and_yields_to_its_cap(talos):
+    """WBCCommand.fz_min: each corner of the floored sole carries at least fz_min / 4 at the QP's
+    optimum (to the solver's tolerance), the other sole keeps WBCConfig.f_min; a floor above the
+    sole's cap is the cap (the landing ramp wins); both with the compiled and the numpy build."""
+    for compiled in (True, False):
+        ctrl = wbc.WholeBodyController(talos, wbc.WBCConfig(compiled=compiled))
+        p = measure.true_com(talos)[0][:2].copy()
+        p[1] += 0.06  # the load mostly on the left sole: the right one is light
+        out = ctrl.step(wbc.WBCCommand(p_c_cmd=p, fz_min={"right": 160.0}))
+        assert out.status == "solved"
+        assert out.forces["right"][:, 2].min() >= 40.0 - 1e-6
+        assert out.forces["left"][:, 2].min() >= ctrl.cfg.f_min - 1e-6
+        capped = ctrl.step(wbc.WBCCommand(p_c_cmd=p, fz_max={"right": 60.0},
+                                          fz_min={"right": 160.0}))
+        np.testing.assert_allclose(capped.forces["right"][:, 2], 15.0, atol=1e-6)
+        free = ctrl.step(wbc.WBCCommand(p_c_cmd=p))
+        assert free.forces["right"][:, 2].min() < 40.0  # the floor is what pressed them
 
 
 def test_compiled_log3_is_pinocchios():
