@@ -40,6 +40,10 @@ ACTIVE_SOLVES = 8  # KKT solves solve_active tries before ProxQP (each ~15 us, P
 # KKT solves solve_binding tries, from the last tick's active rows, before the fast path: a row
 # that bound last tick mostly binds again (then 1 solve instead of the refused fast path's + 1)
 BINDING_SOLVES = 2
+# ProxQP's primal / dual infeasibility thresholds: its defaults (1e-4) called a feasible
+# double-support QP primal infeasible after 8 iterations (a load step onto a landed sole,
+# tests/wbc/data/warm_rows_astray.npz; an LP solver finds it feasible): at 1e-8 it is solved in 12
+INFEASIBLE_TOL = 1e-8
 
 
 def friction_rows(mu: float) -> np.ndarray:
@@ -117,11 +121,22 @@ class ModeQP:
     def solve_active(self) -> bool:
         """After a refused solve_fast (x its equality-constrained optimum): x <- the optimum by
         a guess-and-check active set started from the last solution's active rows (or, with
-        none, from solve_fast's x), at most ACTIVE_SOLVES KKT solves; True once the whole
-        problem's KKT conditions hold to KKT_TOL (wbc.kkt.active_set_iterate)."""
+        none, from solve_fast's x), at most ACTIVE_SOLVES KKT solves; if the last rows fail,
+        once more from solve_fast's x; True once the whole problem's KKT conditions hold to
+        KKT_TOL (wbc.kkt.active_set_iterate)."""
         if self._fast_outcome == kkt.SINGULAR:  # H, A or the data unusable: ProxQP decides
             return False
-        return self._active_set(ACTIVE_SOLVES, start_at_x=self.active.k == 0)
+        warm = self.active.k > 0
+        if self._active_set(ACTIVE_SOLVES, start_at_x=not warm):
+            return True
+        if not warm:
+            return False
+        # the last tick's rows led astray (a load the command moved between soles): once more
+        # from the equality-constrained optimum, before ProxQP
+        self.active.k = 0
+        self._fast_outcome = self._fast()
+        return self._fast_outcome != kkt.SINGULAR and self._active_set(ACTIVE_SOLVES,
+                                                                       start_at_x=True)
 
     def _active_set(self, solves: int, start_at_x: bool = False) -> bool:
         """wbc.kkt.active_set_iterate on this mode's buffers from its active rows, at most
@@ -161,6 +176,7 @@ class _Workspace:
         self.qp = proxqp.dense.QP(n, n_eq, n_in)
         st = self.qp.settings
         st.eps_abs, st.eps_rel, st.max_iter = cfg.eps_abs, cfg.eps_rel, cfg.max_iter
+        st.eps_primal_inf = st.eps_dual_inf = INFEASIBLE_TOL
         st.verbose = False
         self.warm, self.started = warm, False
 

@@ -12,6 +12,7 @@ quarter (torque rows binding), and a MuJoCo walk with an emergency stop (tests/s
 from __future__ import annotations
 
 import itertools
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,7 +24,7 @@ from scenarios import catalog, schema
 from scenarios.runner import run
 from tools import wbc_experiments as ex
 from wbc import kkt
-from wbc.qp import KKT_TOL, ModeQP
+from wbc.qp import ACTIVE_SOLVES, KKT_TOL, ModeQP
 
 # Tolerances, in the units of x (vdot rad/s^2 or m/s^2, forces N), relative to max(1, |x|_inf):
 STATIONARITY = 1e-9  # |H x + g + A^T lam|_inf, relative to |g|_inf + |H|_inf |x|_inf
@@ -282,3 +283,41 @@ def test_guessed_active_set_reaches_the_brute_force_optimum():
                 accepted += 1
                 np.testing.assert_allclose(x, x_ref, rtol=0, atol=1e-9)
     assert accepted >= 60  # most problems are solved, not declined
+
+
+def _recorded_mode(talos, path) -> ModeQP:
+    """A double-support ModeQP holding a QP recorded by the controller (wbc/data), with the
+    active rows the recorded tick started from."""
+    data = np.load(path)
+    nv = talos.pin_model.nv
+    mode = ModeQP(("left", "right"), nv, nv - 6, wbc.WBCConfig())
+    for name in ("H", "g", "A", "b", "C", "l", "u"):
+        getattr(mode, name)[...] = data[name]
+    k = int(data["k"])
+    mode.active.k, mode.binding = k, bool(data["binding"])
+    mode.active.rows[:k], mode.active.upper[:k] = data["rows"], data["upper"]
+    return mode
+
+
+def test_active_rows_that_lead_astray_are_retried_from_the_fast_path(talos):
+    """A calibration walk's tick (TALOS, the MPC's cCoP step onto a landed, seated sole): the last
+    tick's 3 active rows do not reach the KKT conditions in ACTIVE_SOLVES solves, and ProxQP at
+    its default infeasibility thresholds called the QP primal infeasible (the controller then
+    held the last torques: a 61 mm, 1 ms lag). solve_active now starts once more from the
+    equality-constrained optimum: the KKT conditions hold (checked here by numpy), and the whole
+    QP's optimum by ProxQP at 1e-10 agrees; and ProxQP with the controller's thresholds solves
+    it too."""
+    path = Path(__file__).parent / "data" / "warm_rows_astray.npz"
+    stale = _recorded_mode(talos, path)
+    assert not stale._active_set(ACTIVE_SOLVES)  # the last tick's rows alone: no verdict
+    mode = _recorded_mode(talos, path)
+    assert not mode.solve_binding() and not mode.solve_fast()
+    assert mode.solve_active()
+    checker = Checker()
+    checker.check_active(mode)
+    checker.assert_exact(min_accepted=0, min_active=1)
+    default = _recorded_mode(talos, path)
+    default.qp.qp.settings.eps_primal_inf = default.qp.qp.settings.eps_dual_inf = 1e-4
+    assert default.solve()[1] == "PROXQP_PRIMAL_INFEASIBLE"  # what the controller met
+    ok, status, _ = _recorded_mode(talos, path).solve()
+    assert ok, status
