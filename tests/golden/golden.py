@@ -73,6 +73,10 @@ BOUNDWALK = [sys.executable, "-m", "scenarios.cli"]
 # scenarios.sim.gaits): the walks' cell is now 25 ms / 0.2 m/s forward, zoh budget 4.32 -> 1.82
 # mm: walk-5s u_peak 12.71 -> 9.81 mm, pc bound 33.0 -> 26.5 mm (max error 17.7 -> 16.3 mm);
 # walk-all-disturbances-5s 15.36 -> 11.58 mm, 43.5 -> 33.6 mm (26.9 -> 22.6 mm); both passed.
+# Re-recorded at the eighteenth (seating the landed sole, the WBC active set's retry, ProxQP's
+# infeasibility thresholds): walk-5s within 2.8e-5 m (realised cCoP; its bounds +0.5 um, the
+# cell's zoh budget 1.82 -> 1.817 mm); walk-all-disturbances-5s's states by up to 1.3 mm (x_ref),
+# its cCoP max error 22.6 -> 22.1 mm, bounds +2 um; both passed, 0 violations.
 TOLERANCE = {"stand-3s": 1e-6, "walk-5s": 1e-6, "walk-all-disturbances-5s": 1e-6}
 # name -> (scenario file of today's catalogue, copied as it was, and the simulated time [s])
 RUNS = {
