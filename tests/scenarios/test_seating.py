@@ -50,13 +50,14 @@ def test_seating_can_be_switched_off(monkeypatch):
 # source at its top and a 10 ms delay. Without seating its double-support start at 2.2 s was
 # realised 69.6 mm off the command for one step (the rocking sole); seated, 10.7 mm at most.
 ROCKING_WALK = {
-    "name": "rocking", "tau": 0.05, "duration": 6.0, "seed": 1421845896,
-    "actuation": {"peak": 0.002, "profile": "random-extreme", "period": 0.793},
-    "model_error": {"peak": 0.002, "profile": "uniform", "period": 1.79},
-    "estimation": {"c": 0.001, "cdot": 0.002, "profile": "random-extreme", "period": 1.125},
-    "delay": {"seconds": 0.01}, "worst_case": {"target": "pc", "axis": "both"},
-    "certificate": {"wbc_budget": 0.003, "wbc_instantaneous": 0.003},
-    "walk": {"speed": -0.2, "steps": 10}, "record": {"rerun": False},
+    "name": "walk", "tau": 0.05, "duration": 6.0, "seed": 1421845896,
+    "actuation.peak": 0.002, "actuation.profile": "random-extreme", "actuation.period": 0.793,
+    "model_error.peak": 0.002, "model_error.profile": "uniform", "model_error.period": 1.79,
+    "estimation.c": 0.001, "estimation.cdot": 0.002, "estimation.profile": "random-extreme",
+    "estimation.period": 1.125, "delay.seconds": 0.01, "worst_case.target": "pc",
+    "worst_case.axis": "both", "certificate.wbc_budget": 0.003,
+    "certificate.wbc_instantaneous": 0.003, "walk.speed": -0.2, "walk.steps": 10,
+    "record.rerun": False,
 }
 
 
@@ -66,7 +67,8 @@ def _spike_at_double_support_starts(run_dir) -> float:
     msgs, _ = read_mcap(run_dir / "data.mcap", ["/wbc"])
     rows = msgs["/wbc"]
     t = np.concatenate([m["t"] for m in rows])
-    err = np.concatenate([m["pc_realised"] - (m["pc_cmd"] - m["n"]) for m in rows])
+    cat = lambda key: np.concatenate([np.asarray(m[key], float) for m in rows])  # noqa: E731
+    err = cat("pc_realised") - (cat("pc_cmd") - cat("n"))
     inst = np.abs(err).max(axis=1)
     starts = 0.5 + 0.8 + 0.9 * np.arange(6)
     near = np.zeros(t.shape, bool)
@@ -83,7 +85,7 @@ def test_the_cCoP_step_onto_a_seated_sole_is_realised_in_its_step(tmp_path, monk
     out = {}
     for label, seat in (("seated", gaits.SEAT_WEIGHT), ("unseated", 0.0)):
         monkeypatch.setattr(gaits, "SEAT_WEIGHT", seat)
-        sc = scenarios.override(scenarios.load("walk"), {**ROCKING_WALK, "name": label})
+        sc = scenarios.override(scenarios.load("walk"), ROCKING_WALK)
         scenarios.run(sc, tmp_path / label, quiet=True, force=True, uncertified=True)
         result = analyse(tmp_path / label)
         assert not result["fell"] and result["violations"] == 0
