@@ -30,10 +30,16 @@ def test_g1_walks_certified_inside_its_envelope(tmp_path, capsys):
     assert "check: passed" in capsys.readouterr().out
 
 
-def test_g1_walking_at_10_ms_is_refused_with_its_reason(tmp_path):
-    sc = schema.override(catalog.load("walk-g1"), {"tau": 0.01, "duration": 1.0})
-    with pytest.raises(ScenarioError, match=r"tau=0\.01,speed<=0\.1 excluded .* 30 mm half-width"):
-        run(sc, tmp_path / "fast", quiet=True)
+def test_g1_walks_certified_at_10_ms_and_is_refused_faster(tmp_path):
+    """10 ms feedback is certified up to 0.1 m/s since G1's eleventh calibration; at 0.15 m/s
+    (the 0.2 m/s class) the run is refused with the excluded cell's reason."""
+    sc = schema.override(catalog.load("walk-g1"), {"tau": 0.01, "duration": 1.5,
+                                                   "record.rerun": False})
+    summary = run(sc, tmp_path / "ten", quiet=True)
+    assert summary["envelope"]["certified"] and summary["passed"] and not summary["fell"]
+    fast = schema.override(sc, {"walk.speed": 0.15})
+    with pytest.raises(ScenarioError, match=r"tau=0\.01,speed<=0\.2 excluded .* 30 mm half-width"):
+        run(fast, tmp_path / "fast", quiet=True)
     assert not (tmp_path / "fast").exists()
 
 
