@@ -230,8 +230,7 @@ class WholeBodyController:
         self._constraints(mode)
         for side in mode.stance:
             cap = self._fz_cap(side, cmd)
-            mode.set_fz_max(side, cap)
-            mode.set_fz_min(side, self._fz_floor(side, cmd, cap))
+            mode.set_fz_bounds(side, self._fz_floor(side, cmd, cap), cap)
         return a_com
 
     def _references(self, cmd: WBCCommand) -> tuple[np.ndarray, np.ndarray, float]:

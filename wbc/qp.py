@@ -92,15 +92,10 @@ class ModeQP:
             self.C[r:r + 5, col:col + 3] = rows
             self.l[r:r + 5], self.u[r:r + 5] = lo, hi
 
-    def set_fz_max(self, side: str, per_corner: float) -> None:
-        """Upper bound N of the 4 corner normal forces of stance sole `side`."""
-        i = self.stance.index(side)
-        self.u[20 * i:20 * (i + 1):5] = per_corner
-
-    def set_fz_min(self, side: str, per_corner: float) -> None:
-        """Lower bound N of the 4 corner normal forces of stance sole `side`."""
-        i = self.stance.index(side)
-        self.l[20 * i:20 * (i + 1):5] = per_corner
+    def set_fz_bounds(self, side: str, floor: float, cap: float) -> None:
+        """Lower and upper bounds N of the 4 corner normal forces of stance sole `side`."""
+        rows = slice(20 * self.stance.index(side), 20 * (self.stance.index(side) + 1), 5)
+        self.l[rows], self.u[rows] = floor, cap
 
     def solve_binding(self) -> bool:
         """If the last solution held active rows: x <- the optimum by the active set started

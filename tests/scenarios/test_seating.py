@@ -6,6 +6,8 @@ import numpy as np
 import pytest
 
 import scenarios
+from controller.walking.schedule import GaitTiming
+from scenarios import schema
 from scenarios.runlog.mcap import read_mcap
 from scenarios.sim import gaits
 from scenarios.sim.gaits import WalkingGait
@@ -63,14 +65,19 @@ ROCKING_WALK = {
 
 def _spike_at_double_support_starts(run_dir) -> float:
     """The largest instantaneous realised-vs-commanded cCoP error [m] in the first 3 ms of each
-    scheduled double-support start (t_start + k (t_single + t_double) + t_single)."""
+    scheduled double-support start (the schedule's touch-down times of the first 6 steps)."""
     msgs, _ = read_mcap(run_dir / "data.mcap", ["/wbc"])
     rows = msgs["/wbc"]
     t = np.concatenate([m["t"] for m in rows])
-    cat = lambda key: np.concatenate([np.asarray(m[key], float) for m in rows])  # noqa: E731
+
+    def cat(key: str) -> np.ndarray:
+        return np.concatenate([np.asarray(m[key], float) for m in rows])
+
     err = cat("pc_realised") - (cat("pc_cmd") - cat("n"))
     inst = np.abs(err).max(axis=1)
-    starts = 0.5 + 0.8 + 0.9 * np.arange(6)
+    walk = schema.load(run_dir / "scenario.toml").walk
+    timing = GaitTiming(walk.t_single, walk.t_double, walk.t_start)
+    starts = [timing.t_land(m) for m in range(1, 7)]
     near = np.zeros(t.shape, bool)
     for s in starts:
         near |= (t > s) & (t <= s + 0.003 + 1e-9)
